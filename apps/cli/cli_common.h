@@ -50,5 +50,9 @@ void register_isosurface_command(CLI::App& app, CliContext& ctx);
 void register_demo_command(CLI::App& app, CliContext& ctx);
 void register_subdivide_command(CLI::App& app, CliContext& ctx);
 void register_hierarchy_command(CLI::App& app, CliContext& ctx);
+void register_register_command(CLI::App& app, CliContext& ctx);
+void register_warp_command(CLI::App& app, CliContext& ctx);
+void register_distance_command(CLI::App& app, CliContext& ctx);
+void register_registration_study_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli

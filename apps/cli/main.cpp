@@ -25,6 +25,10 @@ int main(int argc, char** argv) {
   register_demo_command(app, ctx);
   register_subdivide_command(app, ctx);
   register_hierarchy_command(app, ctx);
+  register_register_command(app, ctx);
+  register_warp_command(app, ctx);
+  register_distance_command(app, ctx);
+  register_registration_study_command(app, ctx);
 
   try {
     app.parse(argc, argv);
