@@ -2,11 +2,26 @@
 //   BM_RbfWarp: fit + apply, 83 landmarks, 26,719 points (seed 003 §4.1: the
 //   generic head warped by 83 feature points). Peer: scipy RBFInterpolator,
 //   multiquadric, 68 landmarks on 26,719 vertices, 17.6 ms (BASELINES.md 6a).
+//   Target: 83 landmarks -> 26,719 points under 10 ms.
+//   BM_ClosestPointDeform: the 26,719 vertices of the ICT generic head moved
+//   onto identity005 subdivided twice by Modified Butterfly (835,520
+//   triangles, 419,000 vertices: a dense scan-sized surface), default guards
+//   (normal agreement cos >= 0.5), the target's BVH built beforehand.
+//   Target: under 100 ms on 2 cores (seed 003: 14 s). BM_TargetIndexBuild is
+//   the one-off BVH build of that target. Needs ../shared/data (or
+//   $HEADFORGE_DATA); skipped without it.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
 #include <random>
 
+#include "headforge/align/closest_point_deform.h"
 #include "headforge/align/rbf_warp.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/io/mesh_io.h"
+#include "headforge/subdiv/butterfly.h"
 
 using namespace headforge;
 using namespace headforge::align;
@@ -47,7 +62,68 @@ void BM_RbfWarp(benchmark::State& state) {
   state.SetLabel(std::string(to_string(kernel)) + ", " + std::to_string(landmarks) + " landmarks -> 26719 points");
 }
 
+struct DeformFixture {
+  TriMesh source, target;
+  std::unique_ptr<MeshIndex> index;
+  std::string error;
+  DeformFixture() {
+    std::filesystem::path dir = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
+    if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) dir = env;
+    const auto src = dir / "ict" / "generic_neutral_mesh.obj", dst = dir / "ict" / "identity005.obj";
+    if (!std::filesystem::exists(src) || !std::filesystem::exists(dst)) {
+      error = "shared data (ict/generic_neutral_mesh.obj, ict/identity005.obj) not found";
+      return;
+    }
+    source = io::read_mesh(src);
+    TriMesh id = io::read_mesh(dst);
+    id.N.resize(0, 3);
+    target = subdiv::butterfly_subdivide(id, 2);
+    index = std::make_unique<MeshIndex>(target);
+    std::fprintf(stderr, "closest-point deformation: %d source vertices onto %d V / %d T\n", source.num_vertices(),
+                 target.num_vertices(), target.num_faces());
+  }
+};
+
+DeformFixture& deform_fixture() {
+  static DeformFixture f;
+  return f;
+}
+
+void BM_ClosestPointDeform(benchmark::State& state) {
+  DeformFixture& f = deform_fixture();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  ClosestPointDeformOptions o;
+  int moved = 0;
+  for (auto _ : state) {
+    const ClosestPointDeformResult r = closest_point_deform(f.source, *f.index, o);
+    moved = r.num_moved;
+    benchmark::DoNotOptimize(r.V.data());
+  }
+  state.SetItemsProcessed(state.iterations() * f.source.num_vertices());
+  state.SetLabel(std::to_string(f.source.num_vertices()) + " vertices onto " + std::to_string(f.target.num_faces()) +
+                 " triangles, " + std::to_string(moved) + " moved");
+}
+
+void BM_TargetIndexBuild(benchmark::State& state) {
+  DeformFixture& f = deform_fixture();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  for (auto _ : state) {
+    MeshIndex index(f.target);
+    benchmark::DoNotOptimize(&index);
+  }
+  state.SetLabel(std::to_string(f.target.num_faces()) + " triangles");
+}
+
 }  // namespace
+
+BENCHMARK(BM_ClosestPointDeform)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TargetIndexBuild)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
 BENCHMARK(BM_RbfWarp)
     ->Args({83, static_cast<int>(RbfKernel::Multiquadric)})
