@@ -23,7 +23,17 @@ inline void advise_huge_pages(const void* data, std::size_t bytes) {
   const std::uintptr_t b = (reinterpret_cast<std::uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
   const std::uintptr_t e = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kHuge - 1);
   if (e > b) madvise(reinterpret_cast<void*>(b), e - b, MADV_HUGEPAGE);
-#else
+#endif
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+  // Prefault the whole range in one call: under virtualisation every page
+  // fault is a trap to the hypervisor, and first-touch faults of a level's
+  // arrays cost several times the subdivision itself.
+  constexpr std::uintptr_t kPage = 4096;
+  const std::uintptr_t pb = (reinterpret_cast<std::uintptr_t>(data) + kPage - 1) & ~(kPage - 1);
+  const std::uintptr_t pe = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kPage - 1);
+  if (pe > pb) madvise(reinterpret_cast<void*>(pb), pe - pb, MADV_POPULATE_WRITE);
+#endif
+#if !defined(__linux__)
   (void)data;
   (void)bytes;
 #endif
