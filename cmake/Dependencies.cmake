@@ -40,11 +40,11 @@ list(APPEND HEADFORGE_DEPS headforge_itk ZLIB::ZLIB)
 # VTK: reference marching cubes for the benchmarks, and VTK's XML reader to
 # check the .vtu files headforge writes (tests). The library itself writes
 # VTK XML by hand and does not link VTK.
-find_package(VTK COMPONENTS CommonCore CommonDataModel FiltersCore IOXML)
+find_package(VTK COMPONENTS CommonCore CommonDataModel FiltersCore FiltersGeneral IOXML)
 if(VTK_FOUND)
   add_library(headforge_vtk_checks INTERFACE)
   target_compile_definitions(headforge_vtk_checks INTERFACE HEADFORGE_HAVE_VTK=1)
-  target_link_libraries(headforge_vtk_checks INTERFACE VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML)
+  target_link_libraries(headforge_vtk_checks INTERFACE VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersGeneral VTK::IOXML)
   list(APPEND HEADFORGE_BENCH_EXTRA_LIBS headforge_vtk_checks)
   list(APPEND HEADFORGE_TEST_EXTRA_LIBS headforge_vtk_checks)
 endif()

@@ -1,0 +1,83 @@
+#pragma once
+// Prismatic soft-tissue elements (seed 002 §5.2): every face-mesh triangle
+// and its copy offset inwards by the skin thickness along the vertex
+// normals form a wedge (a triangular prism) spanning the soft tissue between
+// skin and skull.
+//
+// Inversion. With outer (skin) corners o_k, inner corners i_k = o_k − t_k d_k
+// and the outward vertical edges e_k = o_k − i_k, a wedge is valid when at all
+// six corners the frame (two triangle edges, the vertical edge) is positively
+// oriented:
+//   ((o_{k+1} − o_k) × (o_{k+2} − o_k)) · e_k > 0   and
+//   ((i_{k+1} − i_k) × (i_{k+2} − i_k)) · e_k > 0,   k = 0, 1, 2,
+// the corner Jacobians of the trilinear wedge map (positive at every corner
+// is the usual finite-element validity test). Zero thickness gives a flat,
+// degenerate wedge, counted as inverted. The thesis saw 3–5 % inverted
+// elements around lips and eyes and repaired them by hand; repair_prisms does
+// it automatically by smoothing, only around the inverted elements, first the
+// offset directions and then the thickness, until none is inverted.
+#include <Eigen/Core>
+#include <vector>
+
+#include "headforge/core/mesh.h"
+
+namespace headforge::anatomy {
+
+/// Wedge w has outer corners outer.row(F(w, k)) and inner corners inner.row(F(w, k)).
+struct PrismMesh {
+  RowMatX3d outer;
+  RowMatX3d inner;
+  RowMatX3i F;
+  int num_prisms() const { return static_cast<int>(F.rows()); }
+};
+
+/// Inner surface: outer − thickness · direction (directions unit, per vertex, outward).
+PrismMesh make_prisms(const TriMesh& face, const Eigen::VectorXd& thickness, const RowMatX3d& outward_directions);
+
+/// Minimum of the six corner Jacobians of wedge w (≤ 0: inverted or flat).
+double prism_min_jacobian(const PrismMesh& prisms, int w);
+/// Indices of the inverted (or flat) wedges.
+std::vector<int> inverted_prisms(const PrismMesh& prisms);
+
+struct PrismRepairOptions {
+  /// Smoothing rounds before giving up.
+  int max_iterations = 200;
+  /// Each round moves a vertex's direction (then thickness) this fraction of
+  /// the way to its one-ring average.
+  double step = 0.5;
+  /// Vertices within this many rings of an inverted wedge are smoothed.
+  int rings = 1;
+};
+
+struct PrismRepairResult {
+  PrismMesh prisms;
+  Eigen::VectorXd thickness;   ///< after repair
+  RowMatX3d directions;        ///< after repair (unit, outward)
+  int inverted_before = 0, inverted_after = 0;
+  std::vector<int> inverted_before_list;
+  int iterations = 0;
+  int vertices_changed = 0;
+  /// Largest change of a vertex's thickness (mesh units) and direction (degrees).
+  double max_thickness_change = 0, max_direction_change_degrees = 0;
+};
+
+/// Builds the wedges and repairs inverted ones (see the file comment).
+PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thickness,
+                               const RowMatX3d& outward_directions, const PrismRepairOptions& options = {});
+
+}  // namespace headforge::anatomy
+
+namespace headforge::io {
+struct VtuGrid;
+}
+
+namespace headforge::anatomy {
+
+/// The wedges as a VTK unstructured grid (cell type 13): points are the
+/// outer vertices followed by the inner ones; each cell lists its outer
+/// triangle, whose normal points away from the inner one (VTK's wedge
+/// orientation, checked with vtkCellValidator in the tests), then the inner
+/// triangle. Point array "thickness", cell array "min_corner_jacobian".
+io::VtuGrid prism_grid(const PrismMesh& prisms, const Eigen::VectorXd& thickness);
+
+}  // namespace headforge::anatomy
