@@ -149,8 +149,9 @@ std::vector<std::string> write_charts(const fs::path& dir, const align::Registra
   const std::string sigma_x = "noise sigma (% of the diagonal)", count_x = "number of correspondences";
   for (const align::StudySurface& surf : surfaces) {
     const std::string& sn = surf.name;
-    const std::string at_count = " (" + std::to_string(o.sigma_sweep_count) + " correspondences, " + main_tf + ")";
-    const std::string at_sigma = " (sigma " + csv_number(o.count_sweep_sigma_percent) + "% of the diagonal, " + main_tf + ")";
+    // Short titles: the chart's title line holds about 45 characters.
+    const std::string at_count = ", " + std::to_string(o.sigma_sweep_count) + " points, " + main_tf;
+    const std::string at_sigma = ", sigma " + csv_number(o.count_sweep_sigma_percent) + "%, " + main_tf;
     const std::vector<std::tuple<std::string, std::string, std::string>> sweeps = {{"sigma", sigma_x, at_count},
                                                                                  {"count", count_x, at_sigma}};
     const std::vector<std::tuple<Metric, std::string, std::string>> metrics = {{Metric::Isd, "isd", "ISD (units)"},
@@ -176,7 +177,7 @@ std::vector<std::string> write_charts(const fs::path& dir, const align::Registra
                             return w.surface == sn && w.transform == t.name && w.model == align::TransformModel::Affine;
                           },
                           false));
-    chart(dir / (sn + "_misalignment.png"), ss, sn + ": affine ISD for each initial transform" + at_count, sigma_x,
+    chart(dir / (sn + "_misalignment.png"), ss, sn + ": affine ISD per transform", sigma_x,
           "ISD (% of the diagonal)", written);
     // ISD, true error and RMSE against the count (affine).
     auto affine_main = [&](const align::StudyRow& w) {
@@ -186,7 +187,7 @@ std::vector<std::string> write_charts(const fs::path& dir, const align::Registra
           {series(r.rows, "ISD", "count", Metric::IsdPercent, affine_main, false),
            series(r.rows, "true error (RMS)", "count", Metric::TrePercent, affine_main, false),
            series(r.rows, "landmark residual (RMS)", "count", Metric::RmsePercent, affine_main, false)},
-          sn + ": affine, what each measure says" + at_sigma, count_x, "% of the diagonal", written);
+          sn + ": affine" + at_sigma, count_x, "% of the diagonal", written);
   }
   return written;
 }
