@@ -47,6 +47,7 @@ void say(const CliContext& ctx, const std::string& text);
 /// Registration of every subcommand (one file each in apps/cli/).
 void register_info_command(CLI::App& app, CliContext& ctx);
 void register_isosurface_command(CLI::App& app, CliContext& ctx);
+void register_anatomy_command(CLI::App& app, CliContext& ctx);
 void register_demo_command(CLI::App& app, CliContext& ctx);
 void register_subdivide_command(CLI::App& app, CliContext& ctx);
 void register_hierarchy_command(CLI::App& app, CliContext& ctx);

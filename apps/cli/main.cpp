@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
 
   register_info_command(app, ctx);
   register_isosurface_command(app, ctx);
+  register_anatomy_command(app, ctx);
   register_demo_command(app, ctx);
   register_subdivide_command(app, ctx);
   register_hierarchy_command(app, ctx);

@@ -59,36 +59,36 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
   const Topology topo = build_topology(face);
   std::vector<char> changed(n, 0);
   std::vector<int> inverted = r.inverted_before_list;
-  // Phase 1 smooths directions only (keeps the measured thickness); if
-  // elements are still inverted after half the rounds, phase 2 smooths the
-  // thickness as well.
-  const int direction_rounds = std::max(1, options.max_iterations / 2);
+  // Laplacian smoothing of the inner surface around the inverted wedges
+  // untangles its folds; the direction and thickness of a vertex follow from
+  // its inner corner (d = (o − i)/|o − i|, t = |o − i|). The smoothed
+  // neighbourhood grows by one ring every `grow_every` rounds while wedges
+  // stay inverted.
+  constexpr int grow_every = 20;
   for (int it = 0; it < options.max_iterations && !inverted.empty(); ++it) {
     std::vector<char> active(n, 0);
     for (int w : inverted)
       for (int k = 0; k < 3; ++k) active[face.F(w, k)] = 1;
-    for (int ring = 0; ring < options.rings; ++ring) {
+    const int rings = options.rings + it / grow_every;
+    for (int ring = 0; ring < rings; ++ring) {
       std::vector<char> grown = active;
       for (int v = 0; v < n; ++v)
         if (active[v])
           for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) grown[*p] = 1;
       active.swap(grown);
     }
-    const RowMatX3d d0 = r.directions;
-    const Eigen::VectorXd t0 = r.thickness;
-    const bool smooth_thickness = it >= direction_rounds;
+    const RowMatX3d inner0 = r.prisms.inner;
     for (int v = 0; v < n; ++v) {
       if (!active[v] || topo.valence(v) == 0) continue;
-      Eigen::Vector3d mean_d = Eigen::Vector3d::Zero();
-      double mean_t = 0;
-      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) {
-        mean_d += d0.row(*p).transpose();
-        mean_t += t0[*p];
-      }
-      mean_t /= topo.valence(v);
-      Eigen::Vector3d d = (1 - options.step) * d0.row(v).transpose() + options.step * mean_d.normalized();
-      if (d.squaredNorm() > 0) r.directions.row(v) = d.normalized().transpose();
-      if (smooth_thickness) r.thickness[v] = (1 - options.step) * t0[v] + options.step * mean_t;
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) mean += inner0.row(*p).transpose();
+      mean /= topo.valence(v);
+      const Eigen::Vector3d inner = (1 - options.step) * inner0.row(v).transpose() + options.step * mean;
+      const Eigen::Vector3d offset = face.V.row(v).transpose() - inner;
+      const double t = offset.norm();
+      if (!(t > 0)) continue;
+      r.directions.row(v) = (offset / t).transpose();
+      r.thickness[v] = t;
       changed[v] = 1;
     }
     r.prisms = make_prisms(face, r.thickness, r.directions);

@@ -13,9 +13,11 @@
 // the corner Jacobians of the trilinear wedge map (positive at every corner
 // is the usual finite-element validity test). Zero thickness gives a flat,
 // degenerate wedge, counted as inverted. The thesis saw 3–5 % inverted
-// elements around lips and eyes and repaired them by hand; repair_prisms does
-// it automatically by smoothing, only around the inverted elements, first the
-// offset directions and then the thickness, until none is inverted.
+// elements around lips and eyes and repaired them by hand; build_prisms does
+// it automatically by Laplacian smoothing of the inner surface, only around
+// the inverted elements (a neighbourhood that grows while some stay
+// inverted), until none is inverted; directions and thicknesses follow from
+// the smoothed inner corners.
 #include <Eigen/Core>
 #include <vector>
 
@@ -42,10 +44,11 @@ std::vector<int> inverted_prisms(const PrismMesh& prisms);
 struct PrismRepairOptions {
   /// Smoothing rounds before giving up.
   int max_iterations = 200;
-  /// Each round moves a vertex's direction (then thickness) this fraction of
-  /// the way to its one-ring average.
+  /// Each round moves an inner corner this fraction of the way to the mean
+  /// of its one-ring's inner corners.
   double step = 0.5;
-  /// Vertices within this many rings of an inverted wedge are smoothed.
+  /// Vertices within this many rings of an inverted wedge are smoothed
+  /// (one more ring every 20 rounds while wedges stay inverted).
   int rings = 1;
 };
 

@@ -1,6 +1,7 @@
 #include "headforge/core/volume.h"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -50,6 +51,38 @@ void validate_volume(const Volume& volume, const std::string& what) {
       throw InvalidInput(what + ": voxel spacing must be positive and finite");
   if (!volume.origin.allFinite() || !volume.direction.allFinite() || std::abs(volume.direction.determinant()) < 1e-9)
     throw InvalidInput(what + ": the volume's origin or direction matrix is invalid");
+}
+
+}  // namespace headforge
+
+namespace headforge {
+
+Volume downsample(const Volume& volume, const std::array<int, 3>& factors) {
+  validate_volume(volume, "downsample");
+  for (int a = 0; a < 3; ++a)
+    if (factors[a] < 1) throw InvalidInput("downsample: factors must be at least 1");
+  Volume out;
+  for (int a = 0; a < 3; ++a) out.dims[a] = (volume.dims[a] + factors[a] - 1) / factors[a];
+  out.spacing = volume.spacing.cwiseProduct(Eigen::Vector3d(factors[0], factors[1], factors[2]));
+  out.direction = volume.direction;
+  out.source_type = volume.source_type;
+  const Eigen::Vector3d first_centre(0.5 * (factors[0] - 1), 0.5 * (factors[1] - 1), 0.5 * (factors[2] - 1));
+  out.origin = volume.index_to_physical(first_centre);
+  out.data.assign(out.num_voxels(), 0.0f);
+  for (int k = 0; k < out.dims[2]; ++k)
+    for (int j = 0; j < out.dims[1]; ++j)
+      for (int i = 0; i < out.dims[0]; ++i) {
+        double sum = 0;
+        int count = 0;
+        for (int c = k * factors[2]; c < std::min(volume.dims[2], (k + 1) * factors[2]); ++c)
+          for (int b = j * factors[1]; b < std::min(volume.dims[1], (j + 1) * factors[1]); ++b)
+            for (int a = i * factors[0]; a < std::min(volume.dims[0], (i + 1) * factors[0]); ++a) {
+              sum += volume.at(a, b, c);
+              ++count;
+            }
+        out.at(i, j, k) = static_cast<float>(sum / count);
+      }
+  return out;
 }
 
 }  // namespace headforge

@@ -62,3 +62,14 @@ std::array<float, 2> value_range(const Volume& volume);
 void validate_volume(const Volume& volume, const std::string& what);
 
 }  // namespace headforge
+
+namespace headforge {
+
+/// Block-average downsampling by integer factors per axis (≥ 1): output voxel
+/// (i, j, k) is the mean of the input block starting at factors ∘ (i, j, k)
+/// (partial blocks at the far borders average what they hold). Spacing grows
+/// by the factors; the origin moves to the first block's centre.
+/// Throws InvalidInput for a factor < 1 or an invalid volume.
+Volume downsample(const Volume& volume, const std::array<int, 3>& factors);
+
+}  // namespace headforge
