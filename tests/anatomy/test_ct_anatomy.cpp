@@ -1,0 +1,72 @@
+// The CT anatomy pipeline on a synthetic head of known anatomy (a soft-tissue
+// ball with a spherical bone shell), and on the shared real CT.
+#include "headforge/anatomy/ct_anatomy.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "headforge/io/volume_io.h"
+#include "anatomy/fixtures.h"
+#include "helpers.h"
+
+namespace headforge::anatomy {
+namespace {
+
+TEST(CtAnatomy, SphereHeadHasTheKnownThickness) {
+  const double spacing = test::sanitized_build() ? 3.0 : 2.0;
+  const Volume v = test::sphere_head(spacing);
+  CtAnatomyOptions o;
+  o.skin_iso = 500;
+  o.bone_iso = 1500;
+  o.smoothing_iterations = 0;
+  const CtAnatomyResult r = build_ct_anatomy(v, nullptr, {}, o);
+  EXPECT_GT(r.exosurface.num_faces(), 0);
+  EXPECT_GT(r.thickness.measured, r.face.num_vertices() / 3);  // the back (±50°) is discarded
+  // Measured values: 80 − 70 along (nearly) radial normals. Marching cubes
+  // on linear-in-r ramps is exact to O(h²/R) ≈ 0.05 mm; the block-averaged
+  // face mesh (4 mm voxels) has vertex normals within ~3° of radial, which
+  // lengthens a 10 mm ray by ≤ 0.02 mm, and the 4 mm averaging of the ramp
+  // shifts the skin by ≤ 0.1 mm. 0.4 mm leaves a margin over their sum.
+  // Checked where a face would be (|z| < 45 mm, the sphere's middle band):
+  // near the poles the cylindrical range map meets the skull at grazing
+  // angles, as on a real skull's vertex, and rays from the skin there land
+  // on the exosurface's rim (the method's known limit; seed 002 maps the face).
+  int checked = 0;
+  for (int vtx = 0; vtx < r.face.num_vertices(); ++vtx)
+    if (r.thickness.source[vtx] == ThicknessSource::Measured && std::abs(r.face.V(vtx, 2)) < 45) {
+      ++checked;
+      EXPECT_NEAR(r.thickness.thickness[vtx], 10.0, 0.4) << vtx;
+    }
+  EXPECT_GT(checked, r.face.num_vertices() / 4);
+  EXPECT_NEAR(r.thickness.median, 10.0, 0.4);
+  // Constant thickness on a sphere inverts only prisms over marching-cubes
+  // slivers (a near-degenerate outer triangle flips under a normal tilt of a
+  // few degrees over 10 mm) and over the grazing pole rims: a few percent
+  // (seed 002 saw 3–5 % on faces). The repair must remove all of them.
+  EXPECT_LT(r.prisms.inverted_before, r.prisms.prisms.num_prisms() / 10);
+  EXPECT_EQ(r.prisms.inverted_after, 0);
+  ASSERT_EQ(r.seconds.size(), 8u);
+}
+
+TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
+  HEADFORGE_REQUIRE_DATA(path, "ct/head_ct.nrrd");
+  if (test::sanitized_build()) GTEST_SKIP() << "the full CT pipeline is too slow under the sanitizers";
+  const Volume v = io::read_volume(path);
+  const CtAnatomyResult r = build_ct_anatomy(v, nullptr);
+  // Measured iso-values of this CT (data README): skin ≈ 550, bone ≈ 1400.
+  EXPECT_NEAR(r.skin_iso, 550, 60);
+  EXPECT_NEAR(r.bone_iso, 1400, 150);
+  // Published adult facial soft-tissue depths lie between ~4 mm (nasion,
+  // forehead) and ~25 mm (cheek, lips in thick-skinned faces); the median over
+  // the measured skin (forehead, scalp, face) must fall inside that range.
+  EXPECT_GT(r.thickness.median, 3.0);
+  EXPECT_LT(r.thickness.median, 15.0);
+  EXPECT_GT(r.thickness.measured, 3000);
+  // The automatic repair removes at least 90% of the inverted prisms.
+  EXPECT_LE(r.prisms.inverted_after, r.prisms.inverted_before / 10);
+}
+
+}  // namespace
+}  // namespace headforge::anatomy

@@ -1,0 +1,59 @@
+// headforge anatomy end to end on a synthetic CT written as NRRD.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+
+#include "anatomy/fixtures.h"
+#include "headforge/io/mesh_io.h"
+#include "headforge/io/volume_io.h"
+#include "helpers.h"
+
+#ifdef HEADFORGE_HAVE_VTK
+#include <vtkNew.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkXMLUnstructuredGridReader.h>
+#endif
+
+namespace headforge {
+namespace {
+
+TEST(CliAnatomy, WritesEveryOutputOfTheSphereHead) {
+  test::TempDir dir;
+  const auto volume = dir.path() / "head.nrrd";
+  io::write_volume(test::sphere_head(3.0), volume);
+  const auto out = dir.path() / "anatomy";
+  const test::CliRun run = test::run_cli("anatomy " + volume.string() + " -o " + out.string() +
+                                         " --skin-iso 500 --bone-iso 1500 --rows 64 --columns 128");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  for (const char* f : {"skin.ply", "skull.ply", "exosurface.ply", "range_map.png", "fillmask.png", "discardmask.png",
+                        "thickness.ply", "thickness.png", "prisms.vtu", "metrics.json"})
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  std::ifstream in(out / "metrics.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["iso"]["skin"].get<double>(), 500.0);
+  EXPECT_EQ(j["range_map"]["rows"].get<int>(), 64);
+  // Skin at r = 80 and skull at r = 70 (see the fixture): the median measured
+  // depth is 10 mm to within the discretisation bound of the library test.
+  EXPECT_NEAR(j["thickness_mm"]["median"].get<double>(), 10.0, 0.5);
+  EXPECT_EQ(j["prisms"]["inverted_after"].get<int>(), 0);
+  const TriMesh thick = io::read_mesh(out / "thickness.ply");
+  ASSERT_EQ(thick.vertex_scalars.count("thickness"), 1u);
+#ifdef HEADFORGE_HAVE_VTK
+  vtkNew<vtkXMLUnstructuredGridReader> reader;
+  reader->SetFileName((out / "prisms.vtu").string().c_str());
+  reader->Update();
+  EXPECT_EQ(reader->GetOutput()->GetNumberOfCells(), j["prisms"]["count"].get<int>());
+#endif
+}
+
+TEST(CliAnatomy, MissingVolumeIsBadInput) {
+  test::TempDir dir;
+  const test::CliRun run = test::run_cli("anatomy " + (dir.path() / "none.nrrd").string() + " -o " +
+                                         (dir.path() / "out").string());
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out" / "metrics.json"));
+}
+
+}  // namespace
+}  // namespace headforge
