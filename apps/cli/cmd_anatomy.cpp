@@ -129,6 +129,7 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
       j["range_map"] = {{"rows", r.range_map.rows},
                         {"columns", r.range_map.columns},
                         {"hits", r.range_map.hits},
+                        {"bvh_build_seconds", r.range_map.build_seconds},
                         {"cast_seconds", r.range_map.cast_seconds},
                         {"fill_pixels", r.masks.fill_pixels()},
                         {"discard_pixels", r.masks.discard_pixels()},

@@ -163,6 +163,7 @@ RangeMap cylindrical_range_map(const TriMesh& skull, const CylinderFrame& frame,
 
   auto t0 = Clock::now();
   const MeshIndex index(skull);
+  index.prepare_ray_queries();
   map.build_seconds = seconds_since(t0);
   report_progress(options.reporter, "range map", 0.5);
 

@@ -701,6 +701,8 @@ void check_ray_batch(const RowMatX3d& origins, const RowMatX3d& directions, cons
 }
 }  // namespace
 
+void MeshIndex::prepare_ray_queries() const { impl_->rays(); }
+
 RayHits MeshIndex::first_hits(const RowMatX3d& origins, const RowMatX3d& directions, const RaySegment& segment,
                               int threads) const {
   check_ray_batch(origins, directions, segment);

@@ -185,6 +185,10 @@ class MeshIndex {
 
   // ---- rays ----
 
+  /// Builds the ray BVH now (it is otherwise built on the first ray query),
+  /// e.g. to time the build and the queries separately.
+  void prepare_ray_queries() const;
+
   /// The nearest intersection with t in [tnear, tfar], or a miss.
   RayHit first_hit(const Ray& ray) const;
 
