@@ -115,10 +115,24 @@ std::unique_ptr<hf::TriMesh> load_skin() {
   return skin;
 }
 
+/// The generic head control mesh (assets/generic_head), the mesh headforge
+/// animates; nullptr (benchmarks skipped) when the asset is absent.
+std::unique_ptr<hf::TriMesh> load_generic_head() {
+  const auto path = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  if (!std::filesystem::exists(path)) {
+    std::fprintf(stderr, "notice: %s not found; generic-head benchmarks are skipped\n", path.string().c_str());
+    return nullptr;
+  }
+  auto m = std::make_unique<hf::TriMesh>(hf::io::read_mesh(path));
+  std::fprintf(stderr, "generic head: %d V, %d T\n", m->num_vertices(), m->num_faces());
+  return m;
+}
+
 const hf::TriMesh* mesh(int which) {
   static const hf::TriMesh h = head4k();
   static const std::unique_ptr<hf::TriMesh> s = load_skin();
-  return which == 0 ? &h : s.get();
+  static const std::unique_ptr<hf::TriMesh> g = load_generic_head();
+  return which == 0 ? &h : which == 1 ? s.get() : g.get();
 }
 
 void set_threads(int t) { omp_set_num_threads(t > 0 ? t : omp_get_num_procs()); }
@@ -250,25 +264,44 @@ const sd::ImplicitTarget& target() {
 struct HierarchyFixture {
   std::unique_ptr<sd::HierarchyEvaluator> ev;
   sd::Hierarchy h;
-  explicit HierarchyFixture(int levels) {
-    const hf::TriMesh* m = mesh(0);
+  /// head4k: details fitted to the bumped-sphere target. Generic head: seeded
+  /// N(0, 0.3 mm) details (the cost of an update does not depend on the values).
+  HierarchyFixture(int which, int levels) {
+    const hf::TriMesh* m = mesh(which);
     ev = std::make_unique<sd::HierarchyEvaluator>(m->F, m->num_vertices(), levels);
-    sd::HierarchyOptions o;
-    o.levels = levels;
-    h = sd::build_hierarchy(*ev, *m, target(), o).hierarchy;
+    if (which == 0) {
+      sd::HierarchyOptions o;
+      o.levels = levels;
+      h = sd::build_hierarchy(*ev, *m, target(), o).hierarchy;
+      return;
+    }
+    h.V0 = m->V;
+    h.F0 = m->F;
+    std::mt19937 rng(11);
+    std::normal_distribution<double> g(0.0, 0.3);
+    for (int i = 0; i < levels; ++i) {
+      const int n = ev->subdivider().num_vertices(i + 1) - ev->subdivider().num_vertices(i);
+      Eigen::VectorXd d(n);
+      for (int k = 0; k < n; ++k) d[k] = g(rng);
+      h.details.push_back(d);
+    }
   }
 };
 
-const HierarchyFixture& hierarchy(int levels) {
-  static std::vector<std::unique_ptr<HierarchyFixture>> cache(5);
-  if (!cache[levels]) cache[levels] = std::make_unique<HierarchyFixture>(levels);
-  return *cache[levels];
+const HierarchyFixture* hierarchy(int which, int levels) {
+  static std::vector<std::unique_ptr<HierarchyFixture>> cache(15);
+  if (!mesh(which)) return nullptr;
+  auto& slot = cache[static_cast<size_t>(which * 5 + levels)];
+  if (!slot) slot = std::make_unique<HierarchyFixture>(which, levels);
+  return slot.get();
 }
 
 void BM_HierarchyFullRebuild(benchmark::State& state) {
   const int levels = static_cast<int>(state.range(1));
+  const HierarchyFixture* fxp = hierarchy(static_cast<int>(state.range(0)), levels);
+  if (!fxp) return state.SkipWithError("mesh data not found");
+  const HierarchyFixture& fx = *fxp;
   set_threads(static_cast<int>(state.range(2)));
-  const HierarchyFixture& fx = hierarchy(levels);
   for (auto _ : state) {
     auto V = fx.ev->evaluate(fx.h.V0, fx.h.d0, fx.h.details);
     benchmark::DoNotOptimize(V.back().data());
@@ -280,7 +313,10 @@ void BM_HierarchyFullRebuild(benchmark::State& state) {
 void BM_LocalUpdate(benchmark::State& state) {
   const int levels = static_cast<int>(state.range(1));
   const int moved = static_cast<int>(state.range(2));
-  const HierarchyFixture& fx = hierarchy(levels);
+  const HierarchyFixture* fxp = hierarchy(static_cast<int>(state.range(0)), levels);
+  if (!fxp) return state.SkipWithError("mesh data not found");
+  const HierarchyFixture& fx = *fxp;
+  set_threads(1);
   sd::LocalUpdater up(*fx.ev, fx.h);
   // Pre-drawn moves (seeded): `moved` distinct-ish vertices, 0.2 units each.
   std::mt19937 rng(5);
@@ -307,33 +343,37 @@ void BM_LocalUpdate(benchmark::State& state) {
   state.counters["updates/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsRate);
   state.counters["recomputed_finest"] = static_cast<double>(recomputed) / std::max<long long>(1, n);
   state.counters["finest_vertices"] = static_cast<double>(fx.ev->subdivider().num_vertices(levels));
+  set_threads(0);
 }
 
 }  // namespace
 
-// <mesh: 0 head4k, 1 skin>, <level>, <threads>
+// <mesh: 0 head4k (4,000 triangles), 1 ICT skin, 2 generic head>, <level>, <threads>
 BENCHMARK(BM_SubdivideCached)
     ->ArgNames({"mesh", "level", "threads"})
     ->Args({0, 1, 1})->Args({0, 2, 1})->Args({0, 3, 1})->Args({0, 3, 2})
     ->Args({1, 1, 1})->Args({1, 2, 1})->Args({1, 3, 1})->Args({1, 3, 2})
+    ->Args({2, 3, 1})->Args({2, 3, 2})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SubdivideFromScratch)
     ->ArgNames({"mesh", "level", "threads"})
-    ->Args({0, 3, 1})->Args({0, 3, 2})
+    ->Args({0, 3, 1})->Args({0, 3, 2})->Args({2, 3, 1})
     ->Args({1, 1, 1})->Args({1, 2, 1})->Args({1, 3, 1})->Args({1, 3, 2})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenMeshButterfly)
     ->ArgNames({"mesh", "level"})
-    ->Args({0, 3})->Args({1, 1})->Args({1, 2})->Args({1, 3})
+    ->Args({0, 3})->Args({1, 1})->Args({1, 2})->Args({1, 3})->Args({2, 3})
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_SpeedupVsOpenMesh)->ArgNames({"mesh"})->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SpeedupVsOpenMesh)->ArgNames({"mesh"})->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HierarchyFullRebuild)
     ->ArgNames({"mesh", "level", "threads"})
     ->Args({0, 2, 1})->Args({0, 3, 1})->Args({0, 3, 2})
+    ->Args({2, 2, 1})->Args({2, 3, 1})->Args({2, 3, 2})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LocalUpdate)
     ->ArgNames({"mesh", "level", "moved"})
     ->Args({0, 2, 1})->Args({0, 2, 10})->Args({0, 3, 1})->Args({0, 3, 10})
+    ->Args({2, 2, 1})->Args({2, 2, 10})->Args({2, 3, 1})->Args({2, 3, 10})
     ->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();
