@@ -376,3 +376,36 @@ TEST(ButterflyVsOpenMesh, IctSkinIncludingItsBoundary) {
 
 }  // namespace
 }  // namespace headforge::subdiv
+
+namespace headforge::subdiv {
+namespace {
+
+// The mesh headforge subdivides most: the generic head control mesh
+// (assets/generic_head, open at the neck). Levels 1–4 must neither flip a
+// child face against its parent nor introduce self-intersections.
+TEST(Butterfly, GenericHeadRefinesWithoutFlipsOrSelfIntersections) {
+  const auto path = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "generic head asset not found: " << path;
+  const TriMesh m = io::read_mesh(path);
+  const int levels = test::sanitized_build() ? 2 : 4;
+  ButterflySubdivider s(m.F, m.num_vertices(), levels);
+  RowMatX3d V = m.V;
+  for (int i = 0; i < levels; ++i) {
+    RowMatX3d next;
+    s.step(i, V, next);
+    TriMesh coarse{}, fine{};
+    coarse.V = V;
+    coarse.F = s.faces(i);
+    fine.V = next;
+    fine.F = s.faces(i + 1);
+    const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
+    int flips = 0;
+    for (int f = 0; f < fine.num_faces(); ++f) flips += nf.row(f).dot(nc.row(f / 4)) <= 0.0;
+    EXPECT_EQ(flips, 0) << "level " << i + 1;
+    EXPECT_EQ(count_self_intersections(fine), 0) << "level " << i + 1;
+    V = next;
+  }
+}
+
+}  // namespace
+}  // namespace headforge::subdiv
