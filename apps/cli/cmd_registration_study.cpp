@@ -301,6 +301,8 @@ void register_registration_study_command(CLI::App& app, CliContext& ctx) {
                             {"mse_tre_rank_correlation", f.mse_tre_rank_correlation},
                             {"isd_ratio_15_to_30", f.isd_ratio_15_to_30},
                             {"isd_ratio_20_to_30", f.isd_ratio_20_to_30},
+                            {"isd_gain_share_15", f.isd_gain_share_15},
+                            {"isd_gain_share_20", f.isd_gain_share_20},
                             {"misalignment_spread_rigid", f.misalignment_spread},
                             {"misalignment_spread_all", f.misalignment_spread_all},
                             {"notes", f.notes}}},

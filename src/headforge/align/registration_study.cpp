@@ -249,7 +249,11 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
     }
     const RowMatX3d SK = rows_of(S.V, verts);
     const int m = static_cast<int>(verts.size());
-    result.diagonals.push_back(bounding_box(S.V).diagonal());
+    // Noise and percentages refer to the diagonal of the surface the points
+    // were picked on, the same for every transform (an axis-aligned box of a
+    // rotated copy would change size with the rotation).
+    const double diag_s = bounding_box(S.V).diagonal();
+    result.diagonals.push_back(diag_s);
     result.samples_used.push_back(m);
     const MeshIndex source(S.V, S.F);
     std::vector<int> pool_ids(surf.landmark_pool.rows());
@@ -257,14 +261,12 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
 
     // Per transform: the fixed surface T(S), its samples and pool.
     std::vector<RowMatX3d> FK(nt), pool_f(nt);
-    std::vector<double> diag_f(nt);
     std::vector<std::unique_ptr<MeshIndex>> fixed(nt);
     for (int ti = 0; ti < nt; ++ti) {
       const Eigen::Matrix4d T = o.transforms[ti].matrix();
       const RowMatX3d FV = transform_points(T, S.V);
       FK[ti] = transform_points(T, SK);
       pool_f[ti] = transform_points(T, surf.landmark_pool);
-      diag_f[ti] = bounding_box(FV).diagonal();
       fixed[ti] = std::make_unique<MeshIndex>(FV, S.F);
     }
 
@@ -296,7 +298,7 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
           // on the transform or the model.
           std::mt19937_64 rng(seed_of(o.seed, si + 1, static_cast<std::uint64_t>(ci) + 1, static_cast<std::uint64_t>(r)));
           const std::vector<int> idx = draw(pool_ids, conds[ci].count, rng);
-          const double sigma = conds[ci].sigma_percent / 100.0 * diag_f[ti];
+          const double sigma = conds[ci].sigma_percent / 100.0 * diag_s;
           std::normal_distribution<double> g(0.0, 1.0);
           const RowMatX3d mov = rows_of(surf.landmark_pool, idx);
           RowMatX3d fix = rows_of(pool_f[ti], idx);
@@ -353,7 +355,7 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
         row.model = o.models[mi];
         row.sweep = conds[ci].sweep;
         row.sigma_percent = conds[ci].sigma_percent;
-        row.sigma = conds[ci].sigma_percent / 100.0 * diag_f[ti];
+        row.sigma = conds[ci].sigma_percent / 100.0 * diag_s;
         row.count = conds[ci].count;
         row.repeats = nr;
         std::vector<double> mse, isd, tre;
@@ -370,9 +372,9 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
         mean_std(mse, row.mse_mean, row.mse_std);
         mean_std(isd, row.isd_mean, row.isd_std);
         mean_std(tre, row.tre_mean, row.tre_std);
-        row.isd_percent = 100.0 * row.isd_mean / diag_f[ti];
-        row.tre_percent = 100.0 * row.tre_mean / diag_f[ti];
-        row.rmse_percent = 100.0 * std::sqrt(row.mse_mean) / diag_f[ti];
+        row.isd_percent = 100.0 * row.isd_mean / diag_s;
+        row.tre_percent = 100.0 * row.tre_mean / diag_s;
+        row.rmse_percent = 100.0 * std::sqrt(row.mse_mean) / diag_s;
         result.registrations += static_cast<long>(isd.size());
         result.rows.push_back(row);
       }
@@ -407,6 +409,12 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
       sum_mse += spearman_correlation(mse, tre);
       ++ngroups;
     }
+    const StudyRow* r4 = rows.front();
+    if (r30 && r4->count < 15 && r4->isd_mean > r30->isd_mean) {
+      const double span = r4->isd_mean - r30->isd_mean;
+      if (r15) fi.isd_gain_share_15 = std::min(fi.isd_gain_share_15, (r4->isd_mean - r15->isd_mean) / span);
+      if (r20) fi.isd_gain_share_20 = std::min(fi.isd_gain_share_20, (r4->isd_mean - r20->isd_mean) / span);
+    }
     if (r30 && r30->isd_mean > 0.0) {
       if (r15) fi.isd_ratio_15_to_30 = std::max(fi.isd_ratio_15_to_30, r15->isd_mean / r30->isd_mean);
       if (r20) fi.isd_ratio_20_to_30 = std::max(fi.isd_ratio_20_to_30, r20->isd_mean / r30->isd_mean);
@@ -440,6 +448,8 @@ RegistrationStudyResult run_registration_study(const std::vector<StudySurface>& 
                      fmt(fi.isd_tre_rank_correlation) + ", MSE " + fmt(fi.mse_tre_rank_correlation));
   fi.notes.push_back("largest ISD ratio to 30 correspondences: 15 -> " + fmt(fi.isd_ratio_15_to_30) + ", 20 -> " +
                      fmt(fi.isd_ratio_20_to_30));
+  fi.notes.push_back("smallest share of the ISD reduction from the fewest to 30 correspondences reached at 15: " +
+                     fmt(fi.isd_gain_share_15) + ", at 20: " + fmt(fi.isd_gain_share_20));
   fi.notes.push_back("largest relative ISD spread across initial misalignments: rigid transforms " +
                      fmt(fi.misalignment_spread) + ", all representable transforms " +
                      fmt(fi.misalignment_spread_all));

@@ -71,9 +71,9 @@ std::vector<StudyTransform> default_study_transforms();
 struct RegistrationStudyOptions {
   std::vector<TransformModel> models = {TransformModel::Affine, TransformModel::Similarity, TransformModel::Rigid};
   std::vector<StudyTransform> transforms = default_study_transforms();
-  /// Noise levels σ of the σ sweep in percent of the fixed surface's
-  /// bounding-box diagonal (the thesis finds that quality depends on the
-  /// ratio of the surface's size to the noise).
+  /// Noise levels σ of the σ sweep in percent of the bounding-box diagonal
+  /// of the surface the points are picked on (the thesis finds that quality
+  /// depends on the ratio of the surface's size to the noise).
   std::vector<double> sigma_percent = {0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0};
   /// Number of correspondences used in the σ sweep (the thesis's 15).
   int sigma_sweep_count = 15;
@@ -112,8 +112,9 @@ struct StudyRow {
   double mse_mean = 0.0, mse_std = 0.0;  ///< units²
   double isd_mean = 0.0, isd_std = 0.0;  ///< units
   double tre_mean = 0.0, tre_std = 0.0;  ///< units
-  /// ISD and TRE in percent of the fixed surface's diagonal, MSE as its
-  /// root in percent of the diagonal (comparable across surfaces).
+  /// ISD and TRE in percent of the surface's diagonal (before the
+  /// transform), MSE as its root in percent of it (comparable across
+  /// surfaces).
   double isd_percent = 0.0;
   double tre_percent = 0.0;
   double rmse_percent = 0.0;
@@ -132,6 +133,10 @@ struct StudyFindings {
   /// thesis: 15 to 20 correspondences suffice.
   double isd_ratio_15_to_30 = 0.0;
   double isd_ratio_20_to_30 = 0.0;
+  /// Smallest share, over the same sweeps, of the ISD reduction from the
+  /// fewest correspondences to 30 that is already reached at 15 and at 20.
+  double isd_gain_share_15 = 1.0;
+  double isd_gain_share_20 = 1.0;
   /// Largest relative spread (max − min)/mean of the mean ISD across the
   /// rigid transforms (same surface, model and condition, σ > 0). The
   /// thesis: results do not depend on the initial misalignment.
