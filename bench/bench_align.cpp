@@ -5,7 +5,7 @@
 //   Target: 83 landmarks -> 26,719 points under 10 ms.
 //   BM_ClosestPointDeform: the 26,719 vertices of the ICT generic head moved
 //   onto identity005 subdivided twice by Modified Butterfly (835,520
-//   triangles, 419,000 vertices: a dense scan-sized surface), default guards
+//   triangles, 419,929 vertices: a dense scan-sized surface), default guards
 //   (normal agreement cos >= 0.5), the target's BVH built beforehand.
 //   Target: under 100 ms on 2 cores (seed 003: 14 s). BM_TargetIndexBuild is
 //   the one-off BVH build of that target. Needs ../shared/data (or
@@ -74,11 +74,16 @@ struct DeformFixture {
       error = "shared data (ict/generic_neutral_mesh.obj, ict/identity005.obj) not found";
       return;
     }
-    source = io::read_mesh(src);
-    TriMesh id = io::read_mesh(dst);
-    id.N.resize(0, 3);
-    target = subdiv::butterfly_subdivide(id, 2);
-    index = std::make_unique<MeshIndex>(target);
+    try {
+      source = io::read_mesh(src);
+      TriMesh id = io::read_mesh(dst);
+      id.N.resize(0, 3);
+      target = subdiv::butterfly_subdivide(id, 2);
+      index = std::make_unique<MeshIndex>(target);
+    } catch (const std::exception& e) {
+      error = e.what();
+      return;
+    }
     std::fprintf(stderr, "closest-point deformation: %d source vertices onto %d V / %d T\n", source.num_vertices(),
                  target.num_vertices(), target.num_faces());
   }

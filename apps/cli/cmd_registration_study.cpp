@@ -132,8 +132,9 @@ viz::Series series(const std::vector<align::StudyRow>& rows, const std::string& 
 }
 
 void chart(const fs::path& path, const std::vector<viz::Series>& s, const std::string& title, const std::string& x,
-           const std::string& y, std::vector<std::string>& written) {
+           const std::string& y, std::vector<std::string>& written, bool log_y = false) {
   viz::ChartOptions o;
+  o.log_y = log_y;
   o.title = title;
   o.x_label = x;
   o.y_label = y;
@@ -158,15 +159,19 @@ std::vector<std::string> write_charts(const fs::path& dir, const align::Registra
                                                                               {Metric::Mse, "mse", "MSE (units^2)"}};
     for (const auto& [sweep, xl, suffix] : sweeps) {
       for (const auto& [m, mname, ylabel] : metrics) {
+        // ISD against the count spans two decades (4 points: the affine map
+        // interpolates and distorts): a log axis without error bars.
+        const bool isd_count = sweep == "count" && m == Metric::Isd;
         std::vector<viz::Series> ss;
         for (align::TransformModel model : o.models)
           ss.push_back(series(r.rows, align::to_string(model), sweep, m,
                               [&](const align::StudyRow& w) {
                                 return w.surface == sn && w.transform == main_tf && w.model == model;
                               },
-                              true));
+                              !isd_count));
         const std::string upper = mname == "isd" ? "ISD" : "MSE";
-        chart(dir / (sn + "_" + mname + "_vs_" + sweep + ".png"), ss, sn + ": " + upper + suffix, xl, ylabel, written);
+        chart(dir / (sn + "_" + mname + "_vs_" + sweep + ".png"), ss, sn + ": " + upper + suffix, xl, ylabel, written,
+              isd_count);
       }
     }
     // Initial misalignment: affine (the thesis's model) on every transform.
