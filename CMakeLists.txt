@@ -38,13 +38,26 @@ set(HEADFORGE_WARNINGS -Wall -Wextra)
 
 # ---- library: every .cpp under src/headforge, one folder per pipeline stage ----
 file(GLOB_RECURSE HEADFORGE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/headforge/*.cpp)
-add_library(headforge STATIC ${HEADFORGE_SOURCES})
+# The one CGAL translation unit gets CGAL's compile flags alone, so that the
+# rest of the library is compiled without them.
+set(HEADFORGE_CGAL_SOURCES ${CMAKE_SOURCE_DIR}/src/headforge/generic/zone_remesh.cpp)
+list(REMOVE_ITEM HEADFORGE_SOURCES ${HEADFORGE_CGAL_SOURCES})
+add_library(headforge_cgal OBJECT ${HEADFORGE_CGAL_SOURCES})
+target_include_directories(headforge_cgal PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(headforge_cgal PRIVATE ${HEADFORGE_WARNINGS})
+target_link_libraries(headforge_cgal PRIVATE Eigen3::Eigen CGAL::CGAL)
+add_library(headforge STATIC ${HEADFORGE_SOURCES} $<TARGET_OBJECTS:headforge_cgal>)
 target_include_directories(headforge PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(headforge PRIVATE ${HEADFORGE_WARNINGS})
 target_compile_definitions(headforge PUBLIC
   HEADFORGE_VERSION="${PROJECT_VERSION}"
   HEADFORGE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(headforge PUBLIC ${HEADFORGE_DEPS})
+# CGAL's link dependencies (GMP, MPFR) without its compile flags.
+find_library(HEADFORGE_GMPXX_LIBRARY gmpxx REQUIRED)
+find_library(HEADFORGE_GMP_LIBRARY gmp REQUIRED)
+find_library(HEADFORGE_MPFR_LIBRARY mpfr REQUIRED)
+target_link_libraries(headforge PRIVATE ${HEADFORGE_GMPXX_LIBRARY} ${HEADFORGE_MPFR_LIBRARY} ${HEADFORGE_GMP_LIBRARY})
 
 # ---- command-line program ----
 file(GLOB HEADFORGE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cli/*.cpp)

@@ -54,3 +54,9 @@ endif()
 find_package(OpenMesh REQUIRED)
 list(APPEND HEADFORGE_TEST_EXTRA_LIBS OpenMeshCore OpenMeshTools)
 list(APPEND HEADFORGE_BENCH_EXTRA_LIBS OpenMeshCore OpenMeshTools)
+
+# CGAL 5.5 (header-only): isotropic remeshing of the generic head's control
+# mesh. src/headforge/generic/zone_remesh.cpp is the only file that includes
+# it and the only one compiled with CGAL's flags (-frounding-math, GMP); see
+# the headforge_cgal object library in the top-level CMakeLists.txt.
+find_package(CGAL 5.5 REQUIRED)
