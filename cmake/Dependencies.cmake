@@ -6,6 +6,10 @@ find_package(nanoflann REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+# NLopt (Debian libnlopt-dev): derivative-free optimisation (BOBYQA, PRAXIS)
+# for the silhouette-based initial alignment of scan fitting. Only its C API
+# (nlopt.h) is used.
+find_package(NLopt 2.7 REQUIRED)
 
 # stb: Debian installs the headers in /usr/include/stb and the compiled
 # implementations in libstb.
@@ -17,7 +21,7 @@ target_link_libraries(headforge_stb INTERFACE ${STB_LIBRARY})
 
 set(HEADFORGE_DEPS
   Eigen3::Eigen nanoflann::nanoflann embree nlohmann_json::nlohmann_json
-  OpenMP::OpenMP_CXX Threads::Threads headforge_stb)
+  OpenMP::OpenMP_CXX Threads::Threads headforge_stb NLopt::nlopt)
 
 # Volumes: DICOM through GDCM, NIfTI, NRRD, MetaImage, all through ITK.
 # src/headforge/io/volume_itk.cpp is the only file that includes ITK, behind a

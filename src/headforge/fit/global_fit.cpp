@@ -1,0 +1,275 @@
+#include "headforge/fit/global_fit.h"
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/core/topology.h"
+
+namespace headforge::fit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using SpMat = Eigen::SparseMatrix<double>;
+using Triplet = Eigen::Triplet<double>;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + m, v.end());
+  return v[m];
+}
+
+FitDistances summarise(const Eigen::VectorXd& d) {
+  FitDistances s;
+  s.points = static_cast<int>(d.size());
+  if (d.size() == 0) return s;
+  s.mean = d.mean();
+  s.max = d.maxCoeff();
+  s.rms = std::sqrt(d.squaredNorm() / d.size());
+  return s;
+}
+
+// Index of entry (row, col) in the compressed column-major storage of A.
+int entry_index(const SpMat& A, int row, int col) {
+  const int* inner = A.innerIndexPtr();
+  const int begin = A.outerIndexPtr()[col], end = A.outerIndexPtr()[col + 1];
+  const int* it = std::lower_bound(inner + begin, inner + end, row);
+  if (it == inner + end || *it != row) return -1;
+  return static_cast<int>(it - inner);
+}
+
+void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOptions& o) {
+  if (mesh.num_faces() == 0) throw InvalidInput("global fitting needs a mesh with faces");
+  validate_mesh(mesh, "the mesh to fit");
+  if (scan.size() == 0) throw InvalidInput("global fitting needs scan points");
+  if (!(o.smoothness >= 0.0 && o.smoothness_initial >= 0.0 && o.binding >= 0.0 && o.constraint >= 0.0))
+    throw InvalidInput("the global fitting weights must be non-negative");
+  if (!(o.huber_scale > 0.0 && o.outlier_min > 0.0 && o.outlier_factor > 0.0))
+    throw InvalidInput("the robust scales of global fitting must be positive");
+  const int nv = mesh.num_vertices();
+  for (const auto& e : o.binding_edges)
+    if (e[0] < 0 || e[1] < 0 || e[0] >= nv || e[1] >= nv || e[0] == e[1])
+      throw InvalidInput("a binding edge refers to a vertex out of range (or joins a vertex to itself)");
+  for (int v : o.constrained_vertices)
+    if (v < 0 || v >= nv) throw InvalidInput("a constrained vertex index is out of range");
+}
+
+}  // namespace
+
+FitDistances point_to_surface_distances(const TriMesh& mesh, const RowMatX3d& points,
+                                        const std::vector<ClipPlane>& planes) {
+  if (mesh.num_faces() == 0) throw InvalidInput("distances to a surface need a mesh with faces");
+  std::vector<int> keep;
+  keep.reserve(static_cast<size_t>(points.rows()));
+  for (int i = 0; i < points.rows(); ++i)
+    if (points.row(i).allFinite() && kept_by_planes(planes, points.row(i).transpose())) keep.push_back(i);
+  RowMatX3d q(static_cast<int>(keep.size()), 3);
+  for (size_t i = 0; i < keep.size(); ++i) q.row(static_cast<int>(i)) = points.row(keep[i]);
+  if (q.rows() == 0) return {};
+  const MeshIndex index(mesh);
+  return summarise(index.closest_points(q).distance);
+}
+
+GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOptions& o) {
+  const auto t_start = Clock::now();
+  validate(mesh, scan, o);
+  const int nv = mesh.num_vertices();
+  const Topology topo = build_topology(mesh);
+
+  // ---- the points: finite, inside the planes, evenly subsampled ----
+  std::vector<int> candidates;
+  candidates.reserve(static_cast<size_t>(scan.size()));
+  for (int i = 0; i < scan.size(); ++i)
+    if (scan.P.row(i).allFinite() && kept_by_planes(o.scan_clip_planes, scan.P.row(i).transpose()))
+      candidates.push_back(i);
+  if (candidates.empty()) throw InvalidInput("no scan point lies inside the clipping planes");
+  const size_t stride =
+      std::max<size_t>(1, (candidates.size() + std::max(1, o.max_points) - 1) / std::max(1, o.max_points));
+  RowMatX3d P((candidates.size() + stride - 1) / stride, 3);
+  for (int i = 0; i < P.rows(); ++i) P.row(i) = scan.P.row(candidates[static_cast<size_t>(i) * stride]);
+  const int np = static_cast<int>(P.rows());
+  const double diag = bounding_box(P).diagonal();
+
+  // ---- constant parts of the system, all on one sparsity pattern ----
+  // Pattern: the umbrella's LᵀL (two-rings), every triangle's corner pairs
+  // (the data term), the binding pairs and the diagonal.
+  std::vector<Triplet> Lt;  // L (umbrella), row v
+  for (int v = 0; v < nv; ++v) {
+    const int val = topo.valence(v);
+    if (val == 0) continue;
+    Lt.emplace_back(v, v, 1.0);
+    for (const int* u = topo.ring_begin(v); u != topo.ring_end(v); ++u) Lt.emplace_back(v, *u, -1.0 / val);
+  }
+  SpMat L(nv, nv);
+  L.setFromTriplets(Lt.begin(), Lt.end());
+  const SpMat LtL_raw = SpMat(L.transpose() * L);
+  std::vector<Triplet> pattern;
+  pattern.reserve(static_cast<size_t>(LtL_raw.nonZeros() + 9 * mesh.num_faces() + 4 * o.binding_edges.size() + nv));
+  for (int k = 0; k < LtL_raw.outerSize(); ++k)
+    for (SpMat::InnerIterator it(LtL_raw, k); it; ++it) pattern.emplace_back(it.row(), it.col(), 0.0);
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) pattern.emplace_back(mesh.F(f, a), mesh.F(f, b), 0.0);
+  for (const auto& e : o.binding_edges) {
+    pattern.emplace_back(e[0], e[1], 0.0);
+    pattern.emplace_back(e[1], e[0], 0.0);
+  }
+  for (int v = 0; v < nv; ++v) pattern.emplace_back(v, v, 0.0);
+  auto on_pattern = [&](const std::vector<Triplet>& extra) {
+    std::vector<Triplet> t = pattern;
+    t.insert(t.end(), extra.begin(), extra.end());
+    SpMat M(nv, nv);
+    M.setFromTriplets(t.begin(), t.end());
+    M.makeCompressed();
+    return M;
+  };
+  std::vector<Triplet> ltl_t;
+  for (int k = 0; k < LtL_raw.outerSize(); ++k)
+    for (SpMat::InnerIterator it(LtL_raw, k); it; ++it) ltl_t.emplace_back(it.row(), it.col(), it.value());
+  const SpMat LtL = on_pattern(ltl_t);
+  // Binding, constraints and a tiny Tikhonov term ε|v − v_current|² that
+  // keeps the matrix definite for vertices no term reaches.
+  constexpr double kEps = 1e-8;
+  std::vector<Triplet> rest_t;
+  for (const auto& e : o.binding_edges) {
+    rest_t.emplace_back(e[0], e[0], o.binding);
+    rest_t.emplace_back(e[1], e[1], o.binding);
+    rest_t.emplace_back(e[0], e[1], -o.binding);
+    rest_t.emplace_back(e[1], e[0], -o.binding);
+  }
+  Eigen::VectorXd constrained = Eigen::VectorXd::Zero(nv);
+  for (int v : o.constrained_vertices) constrained[v] = 1.0;
+  for (int v = 0; v < nv; ++v) rest_t.emplace_back(v, v, kEps + o.constraint * constrained[v]);
+  const SpMat Rest = on_pattern(rest_t);
+  SpMat A = on_pattern({});
+  const Eigen::Index nnz = A.nonZeros();
+  // Storage index of every triangle's corner pair.
+  std::vector<std::array<int, 9>> slot(static_cast<size_t>(mesh.num_faces()));
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) slot[f][3 * a + b] = entry_index(A, mesh.F(f, a), mesh.F(f, b));
+  // A boundary edge k of face f (from corner k to k+1) has the opposite
+  // corner (k+2)%3; a projection with that barycentric ≈ 0 lies on it.
+  std::vector<std::array<char, 3>> boundary_edge(static_cast<size_t>(mesh.num_faces()));
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) boundary_edge[f][k] = topo.is_boundary_edge(topo.face_edges(f, k)) ? 1 : 0;
+
+  const RowMatX3d V0 = mesh.V;
+  const bool displacement = o.smoothness_term == SmoothnessTerm::UmbrellaOfDisplacement;
+  const RowMatX3d LtLV0 = displacement ? RowMatX3d(LtL * V0) : RowMatX3d::Zero(nv, 3);
+
+  GlobalFitResult result;
+  result.V = mesh.V;
+  MeshIndex::Options mio;
+  mio.dynamic = true;
+  MeshIndex index(result.V, mesh.F, mio);
+  Eigen::SimplicialLDLT<SpMat> ldlt;
+  bool analysed = false;
+  double previous_energy = -1.0;
+  double lambda = std::max(o.smoothness, o.smoothness_initial);
+  const double tau = o.huber_scale * diag;
+  Eigen::VectorXd w(np);
+  for (int iter = 0; iter < std::max(1, o.max_iterations); ++iter) {
+    const auto t_iter = Clock::now();
+    GlobalFitIteration it;
+    it.smoothness = lambda;
+    const ClosestPoints cp = index.closest_points(P);
+    it.before = summarise(cp.distance);
+    if (iter == 0) result.initial = it.before;
+    it.cutoff = std::max(o.outlier_min * diag,
+                         o.outlier_factor * median_of(std::vector<double>(cp.distance.data(), cp.distance.data() + np)));
+    double wsum = 0.0;
+    for (int p = 0; p < np; ++p) {
+      const double d = cp.distance[p];
+      const int f = cp.face[p];
+      double wp = 0.0;
+      if (f >= 0 && d <= it.cutoff) {
+        wp = d > tau ? tau / d : 1.0;
+        for (int k = 0; k < 3; ++k)
+          if (boundary_edge[f][k] && cp.bary(p, (k + 2) % 3) < 1e-9) wp = 0.0;
+      }
+      w[p] = wp;
+      wsum += wp;
+      it.weighted_points += wp > 0.0;
+    }
+    if (wsum <= 0.0) throw ProcessingError("no scan point is close enough to the surface to fit it");
+    const double s = nv / wsum;
+    // Assemble A = s BᵀWB + λ LᵀL + Rest on the fixed pattern.
+    double* a = A.valuePtr();
+    const double* l = LtL.valuePtr();
+    const double* r = Rest.valuePtr();
+    for (Eigen::Index k = 0; k < nnz; ++k) a[k] = lambda * l[k] + r[k];
+    RowMatX3d rhs = lambda * LtLV0;
+    for (int v = 0; v < nv; ++v) {
+      rhs.row(v) += kEps * result.V.row(v);
+      if (constrained[v] > 0.0) rhs.row(v) += o.constraint * V0.row(v);
+    }
+    for (int p = 0; p < np; ++p) {
+      if (w[p] <= 0.0) continue;
+      const int f = cp.face[p];
+      const double ws = s * w[p];
+      for (int i = 0; i < 3; ++i) {
+        const double bi = cp.bary(p, i);
+        rhs.row(mesh.F(f, i)) += ws * bi * P.row(p);
+        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += ws * bi * cp.bary(p, j);
+      }
+    }
+    RowMatX3d X(nv, 3);
+    if (o.solver == LinearSolver::Cholesky) {
+      if (!analysed) {
+        ldlt.analyzePattern(A);
+        analysed = true;
+      }
+      ldlt.factorize(A);
+      if (ldlt.info() != Eigen::Success) throw ProcessingError("the global fitting system could not be factorised");
+      for (int c = 0; c < 3; ++c) X.col(c) = ldlt.solve(Eigen::VectorXd(rhs.col(c)));
+    } else {
+      Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
+      cg.setTolerance(o.cg_tolerance);
+      cg.setMaxIterations(o.cg_max_iterations);
+      cg.compute(A);
+      for (int c = 0; c < 3; ++c)
+        X.col(c) = cg.solveWithGuess(Eigen::VectorXd(rhs.col(c)), Eigen::VectorXd(result.V.col(c)));
+    }
+    if (!X.allFinite()) throw ProcessingError("the global fitting solve produced non-finite positions");
+    result.V = X;
+    // Energy at the fixed projections.
+    for (int p = 0; p < np; ++p) {
+      if (w[p] <= 0.0) continue;
+      const int f = cp.face[p];
+      const Eigen::RowVector3d q = cp.bary(p, 0) * X.row(mesh.F(f, 0)) + cp.bary(p, 1) * X.row(mesh.F(f, 1)) +
+                                   cp.bary(p, 2) * X.row(mesh.F(f, 2));
+      it.e_dist += s * w[p] * (q - P.row(p)).squaredNorm();
+    }
+    it.e_smooth = displacement ? (L * (X - V0)).squaredNorm() : (L * X).squaredNorm();
+    for (const auto& e : o.binding_edges) it.e_binding += (X.row(e[0]) - X.row(e[1])).squaredNorm();
+    for (int v : o.constrained_vertices) it.e_constraint += (X.row(v) - V0.row(v)).squaredNorm();
+    it.energy = it.e_dist + lambda * it.e_smooth + o.binding * it.e_binding + o.constraint * it.e_constraint;
+    index.update_positions(result.V);
+    it.seconds = seconds_since(t_iter);
+    result.iterations.push_back(it);
+    report_progress(o.reporter, "global fitting", static_cast<double>(iter + 1) / o.max_iterations);
+    const bool lambda_final = lambda <= o.smoothness;
+    if (lambda_final && iter + 1 >= o.min_iterations && previous_energy > 0.0 &&
+        std::abs(previous_energy - it.energy) <= o.tolerance * previous_energy) {
+      result.converged = true;
+      break;
+    }
+    previous_energy = lambda_final ? it.energy : -1.0;
+    lambda = std::max(o.smoothness, 0.5 * lambda);
+  }
+  result.final = summarise(index.closest_points(P).distance);
+  result.seconds = seconds_since(t_start);
+  return result;
+}
+
+}  // namespace headforge::fit

@@ -1,0 +1,138 @@
+#pragma once
+// Stage 3 of scan fitting (seed 000 §4.3): global fitting of all control
+// vertices to the scan points by minimising
+//
+//   E = E_dist + λ E_smooth + μ E_binding + ν E_constraint
+//
+//   E_dist       = (#V / Σ w_p) Σ_p w_p |Π(p) − p|², Π(p) the projection of
+//                  point p on the mesh (its closest point), written as the
+//                  barycentric combination of its triangle's corners;
+//                  normalised by the total weight times the vertex count, so
+//                  that λ, μ, ν do not depend on the point density (the
+//                  thesis notes that the raw sum grows with it);
+//   E_smooth     = Σ_v |U(v)|², U the umbrella operator
+//                  U(v) = v − (1/valence v) Σ_{u ∈ star(v)} u, applied to the
+//                  positions (SmoothnessTerm::Umbrella, the thesis's term) or
+//                  to the displacements from the start shape
+//                  (SmoothnessTerm::UmbrellaOfDisplacement, the default: it
+//                  keeps the generic shape where there is no data instead of
+//                  flattening it, so holes neither shrink nor collapse);
+//   E_binding    = Σ_{(i,j)} |v_i − v_j|² over the binding edges (mesh edges
+//                  behind the ears, virtual edges between upper and lower
+//                  lip vertices);
+//   E_constraint = Σ_{v ∈ C} |v − v̂|², v̂ the start position.
+//
+// Each iteration fixes every point's projection (triangle and barycentric
+// coordinates), which makes E quadratic in the vertex positions; its normal
+// equations (one sparse SPD matrix, three right-hand sides) are solved by a
+// sparse Cholesky factorisation (Eigen's SimplicialLDLT) or by conjugate
+// gradients warm-started at the current positions. Iterations stop when
+// the relative change of E falls below `tolerance`.
+//
+// Robustness: a point's weight is 1 up to the Huber scale τ and τ/d beyond
+// (d its distance to the surface); points farther than the outlier cut-off
+// get weight 0 and are not interpolated. The cut-off is
+// max(outlier_min × diagonal, outlier_factor × the median distance), so it
+// follows the fit as it converges. Points outside the clipping planes and
+// points whose projection lies on the mesh boundary (data beyond the
+// generic model's extent, e.g. shoulders below the neck) are not used. The
+// smoothness weight starts at `smoothness_initial` and halves every
+// iteration down to `smoothness` (stiff first, so that the mesh moves as a
+// whole before it follows details).
+//
+// Throws InvalidInput for a mesh without faces, non-finite positions, a scan
+// with no finite points, binding edges or constrained vertices out of range,
+// or negative weights.
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "headforge/core/mesh.h"
+#include "headforge/core/progress.h"
+#include "headforge/fit/silhouette.h"
+
+namespace headforge::fit {
+
+enum class SmoothnessTerm {
+  UmbrellaOfDisplacement,  ///< |U(v − v̂)|²: shape-preserving (default)
+  Umbrella,                ///< |U(v)|²: the thesis's term (flattens where there is no data)
+};
+
+enum class LinearSolver {
+  Cholesky,           ///< SimplicialLDLT, refactorised every iteration (default)
+  ConjugateGradient,  ///< Eigen's ConjugateGradient, diagonal preconditioner, warm start
+};
+
+struct GlobalFitOptions {
+  /// λ at convergence and at the first iteration (halved per iteration).
+  double smoothness = 0.5;
+  double smoothness_initial = 8.0;
+  SmoothnessTerm smoothness_term = SmoothnessTerm::UmbrellaOfDisplacement;
+  /// μ and ν.
+  double binding = 1.0;
+  double constraint = 10.0;
+  std::vector<std::array<int, 2>> binding_edges;
+  std::vector<int> constrained_vertices;
+  /// Points outside these planes (scan frame) are not fitted.
+  std::vector<ClipPlane> scan_clip_planes;
+  /// Huber scale τ as a fraction of the scan's bounding-box diagonal.
+  double huber_scale = 0.002;
+  /// Outlier cut-off: max(outlier_min × diagonal, outlier_factor × median distance).
+  double outlier_min = 0.01;
+  double outlier_factor = 5.0;
+  /// Iterations and stopping tolerance (relative change of E).
+  int max_iterations = 30;
+  int min_iterations = 3;
+  double tolerance = 1e-3;
+  /// At most this many points are fitted (an even subsample); the reported
+  /// distances use the same points.
+  int max_points = 100000;
+  LinearSolver solver = LinearSolver::Cholesky;
+  /// Conjugate gradient: relative residual and iteration cap.
+  double cg_tolerance = 1e-6;
+  int cg_max_iterations = 200;
+  Reporter* reporter = nullptr;
+};
+
+/// Distances from the (used, in-plane) scan points to the current surface.
+struct FitDistances {
+  double mean = 0.0;
+  double max = 0.0;
+  double rms = 0.0;
+  int points = 0;
+};
+
+struct GlobalFitIteration {
+  double energy = 0.0;  ///< E at the fixed projections, after the solve
+  double e_dist = 0.0;
+  double e_smooth = 0.0;
+  double e_binding = 0.0;
+  double e_constraint = 0.0;
+  double smoothness = 0.0;  ///< λ used
+  /// Distances to the surface before this iteration's solve (all in-plane
+  /// points; max includes the ones treated as outliers).
+  FitDistances before;
+  int weighted_points = 0;  ///< points with weight > 0
+  double cutoff = 0.0;      ///< outlier cut-off distance used
+  double seconds = 0.0;
+};
+
+struct GlobalFitResult {
+  RowMatX3d V;  ///< fitted positions (#V×3, scan units)
+  std::vector<GlobalFitIteration> iterations;
+  FitDistances initial;  ///< before the first iteration
+  FitDistances final;    ///< after the last
+  bool converged = false;
+  double seconds = 0.0;
+};
+
+/// Fits the vertices of `mesh` (start positions, in scan coordinates) to the
+/// scan's points. The faces never change.
+GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOptions& options = {});
+
+/// Distances from the points kept by `planes` to the mesh (all of them).
+FitDistances point_to_surface_distances(const TriMesh& mesh, const RowMatX3d& points,
+                                        const std::vector<ClipPlane>& planes = {});
+
+}  // namespace headforge::fit

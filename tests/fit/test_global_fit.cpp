@@ -1,0 +1,139 @@
+// Stage 3 of scan fitting: global energy minimisation of the control vertices.
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "fit/fit_fixtures.h"
+#include "headforge/core/errors.h"
+#include "headforge/fit/global_fit.h"
+#include "subdiv/fixtures.h"
+
+namespace headforge {
+namespace {
+
+// Points on a sphere of radius `r` (deterministic, evenly spread).
+RowMatX3d sphere_points(int n, double r, unsigned seed = 5) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N(0.0, 1.0);
+  RowMatX3d P(n, 3);
+  for (int i = 0; i < n; ++i) P.row(i) = r * Eigen::RowVector3d(N(rng), N(rng), N(rng)).normalized();
+  return P;
+}
+
+TEST(GlobalFit, SphereGrowsOntoLargerSphere) {
+  const TriMesh m = test::icosphere(3);  // radius 1, 642 vertices
+  PointCloud scan;
+  scan.P = sphere_points(20000, 1.2);
+  fit::GlobalFitOptions o;
+  const fit::GlobalFitResult r = fit::fit_global(m, scan, o);
+  // Start: every point 0.2 from the unit sphere. The fitted sphere is a
+  // polyhedron inscribed near radius 1.2: with 642 vertices its flat faces
+  // lie up to ~0.3% of the radius inside the sphere, so a mean distance
+  // below 0.5% of the radius (0.006) shows the fit reached the points.
+  EXPECT_NEAR(r.initial.mean, 0.2, 0.01);
+  EXPECT_LT(r.final.mean, 0.006);
+  const Eigen::VectorXd radii = r.V.rowwise().norm();
+  EXPECT_NEAR(radii.mean(), 1.2, 0.01);
+  EXPECT_LE(r.iterations.size(), static_cast<size_t>(o.max_iterations));
+  for (const auto& it : r.iterations)
+    std::cout << "  mean " << it.before.mean << " max " << it.before.max << " lambda " << it.smoothness << " E "
+              << it.energy << " (" << it.seconds << " s)\n";
+}
+
+TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {
+  const TriMesh m = test::icosphere(3);
+  PointCloud scan;
+  // Points only on the lower half (z < 0) of a sphere of radius 1.1: the
+  // upper half is a hole in the data.
+  RowMatX3d all = sphere_points(30000, 1.1);
+  std::vector<int> keep;
+  for (int i = 0; i < all.rows(); ++i)
+    if (all(i, 2) < 0.0) keep.push_back(i);
+  scan.P.resize(static_cast<int>(keep.size()), 3);
+  for (size_t i = 0; i < keep.size(); ++i) scan.P.row(static_cast<int>(i)) = all.row(keep[i]);
+  fit::GlobalFitOptions o;
+  // Constrain the north pole region.
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (m.V(v, 2) > 0.95) o.constrained_vertices.push_back(v);
+  ASSERT_FALSE(o.constrained_vertices.empty());
+  const fit::GlobalFitResult r = fit::fit_global(m, scan, o);
+  // Constrained vertices: ν = 10 against smoothness 0.5 — they move by a
+  // small fraction of the 0.1 the data pulls the surface outward.
+  for (int v : o.constrained_vertices) EXPECT_LT((r.V.row(v) - m.V.row(v)).norm(), 0.03);
+  // The hole keeps a round shape: upper-half vertices do not collapse
+  // toward the centre (all radii within [0.95, 1.15]).
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (m.V(v, 2) > 0.2) {
+      const double rad = r.V.row(v).norm();
+      EXPECT_GT(rad, 0.95);
+      EXPECT_LT(rad, 1.15);
+    }
+  // The data half is fitted.
+  EXPECT_LT(r.final.mean, 0.01);
+}
+
+TEST(GlobalFit, RejectsBadInput) {
+  const TriMesh m = test::icosphere(1);
+  PointCloud empty;
+  EXPECT_THROW(fit::fit_global(m, empty), InvalidInput);
+  PointCloud scan;
+  scan.P = sphere_points(100, 1.0);
+  fit::GlobalFitOptions o;
+  o.binding_edges.push_back({0, 10000});
+  EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
+  o.binding_edges.clear();
+  o.smoothness = -1;
+  EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
+}
+
+// The ICT generic skin placed by its best affine map onto another identity
+// (what a good initial alignment gives), then fitted to a simulated scan of
+// that identity with noise, outliers and holes.
+TEST(GlobalFit, IctSkinReachesAnotherIdentity) {
+  HEADFORGE_REQUIRE_DATA(dir, "ict/generic_neutral_mesh.obj");
+  const TriMesh generic = test::ict_skin(dir);
+  const TriMesh identity = test::ict_skin(dir.parent_path() / "identity007.obj");
+  test::ScanImitation s;
+  s.points = test::sanitized_build() ? 20000 : 100000;  // the noise is 0.1% of the diagonal
+  const PointCloud scan = test::imitate_scan(identity, s);
+  TriMesh start = generic;
+  start.V = test::apply(align::register_landmarks(generic.V, identity.V).transform, generic.V);
+  const double diag = bounding_box(scan.P).diagonal();
+  double corr_ours = 0.0, corr_thesis = 0.0;
+  for (const fit::SmoothnessTerm term : {fit::SmoothnessTerm::UmbrellaOfDisplacement, fit::SmoothnessTerm::Umbrella}) {
+    fit::GlobalFitOptions o;
+    o.smoothness_term = term;
+    // The thesis's term keeps creeping (it shrinks the mesh where data is
+    // thin); six iterations show the trend and keep the test short.
+    if (term == fit::SmoothnessTerm::Umbrella) o.max_iterations = 6;
+    const fit::GlobalFitResult r = fit::fit_global(start, scan, o);
+    const double corr0 = (start.V - identity.V).rowwise().norm().mean();
+    const double corr = (r.V - identity.V).rowwise().norm().mean();
+    std::cout << (term == fit::SmoothnessTerm::Umbrella ? "umbrella" : "umbrella of displacement") << ": "
+              << r.iterations.size() << " iterations, " << r.seconds << " s; distance mean "
+              << 100 * r.initial.mean / diag << "% -> " << 100 * r.final.mean / diag << "%, max "
+              << 100 * r.initial.max / diag << "% -> " << 100 * r.final.max / diag << "%; vertex error mean "
+              << corr0 << " -> " << corr << " cm\n";
+    for (const auto& it : r.iterations)
+      std::cout << "  mean " << 100 * it.before.mean / diag << "% max " << 100 * it.before.max / diag << "% lambda "
+                << it.smoothness << " weighted " << it.weighted_points << " (" << it.seconds << " s)\n";
+    if (term == fit::SmoothnessTerm::UmbrellaOfDisplacement) {
+      corr_ours = corr;
+      // The noise is σ = 0.1% of the diagonal per axis, so points lie on
+      // average σ·√(2/π) ≈ 0.08% from the true surface: a mean below 0.13%
+      // is close to that floor (start 0.18%; measured 0.11%).
+      EXPECT_LT(r.final.mean / diag, 0.0013);
+      // The vertices come closer to the true identity's (measured 0.063 →
+      // 0.046 cm): the fit follows the person, not only the points.
+      EXPECT_LT(corr, 0.85 * corr0);
+    } else {
+      corr_thesis = corr;
+    }
+  }
+  // The thesis's umbrella term flattens the head where the data has holes:
+  // its vertex error grows instead (measured 0.063 → 0.127 cm in 6 iterations).
+  EXPECT_LT(corr_ours, corr_thesis);
+}
+
+}  // namespace
+}  // namespace headforge
