@@ -81,10 +81,12 @@ struct GlobalFitOptions {
   /// Outlier cut-off: max(outlier_min × diagonal, outlier_factor × median distance).
   double outlier_min = 0.01;
   double outlier_factor = 5.0;
-  /// Iterations and stopping tolerance (relative change of E).
+  /// Iterations and stopping tolerance (relative change of E). With 5e-3
+  /// the ICT fit stops after about 9 iterations; 1e-3 runs 20 more while the
+  /// mean distance changes by less than 2%.
   int max_iterations = 30;
   int min_iterations = 3;
-  double tolerance = 1e-3;
+  double tolerance = 5e-3;
   /// At most this many points are fitted (an even subsample); the reported
   /// distances use the same points.
   int max_points = 100000;

@@ -1,0 +1,166 @@
+#include "headforge/fit/fit_scan.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/point_index.h"
+
+namespace headforge::fit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
+  const Eigen::Index n = P.rows();
+  const Eigen::Index stride = std::max<Eigen::Index>(1, (n + max_points - 1) / std::max(1, max_points));
+  RowMatX3d out((n + stride - 1) / stride, 3);
+  for (Eigen::Index i = 0; i < out.rows(); ++i) out.row(i) = P.row(i * stride);
+  return out;
+}
+
+StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points, double diag,
+                     double seconds) {
+  StageMetrics m;
+  m.name = name;
+  const FitDistances d = point_to_surface_distances(mesh, points);
+  m.mean = d.mean;
+  m.max = d.max;
+  m.mean_percent = 100.0 * d.mean / diag;
+  m.max_percent = 100.0 * d.max / diag;
+  m.seconds = seconds;
+  return m;
+}
+
+}  // namespace
+
+FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options) {
+  const auto t_start = Clock::now();
+  FitResult result;
+  result.points = scan.size();
+  if (model.control.num_faces() == 0) throw InvalidInput("the generic model has no faces");
+  if (scan.size() == 0) throw InvalidInput("the scan has no points");
+  if (!scan.P.allFinite()) throw InvalidInput("the scan has non-finite point coordinates");
+  result.diagonal = bounding_box(scan.P).diagonal();
+  const double diag = result.diagonal;
+  if (!(diag > 0.0)) throw InvalidInput("the scan's points all coincide");
+
+  // ---- stage 1 ----
+  auto t = Clock::now();
+  SilhouetteAlignOptions o1 = options.initial;
+  o1.clip_planes = model.clip_planes;
+  if (!o1.reporter) o1.reporter = options.reporter;
+  result.initial = align_silhouettes(model.control, scan, o1);
+  TriMesh current = model.control;
+  current.N.resize(0, 3);
+  current.V = (model.control.V * result.initial.transform.topLeftCorner<3, 3>().transpose()).rowwise() +
+              result.initial.transform.topRightCorner<3, 1>().transpose();
+  const double s1 = seconds_since(t);
+  // Points the table is measured on: those the planes keep.
+  RowMatX3d kept;
+  {
+    std::vector<int> idx;
+    idx.reserve(static_cast<size_t>(scan.size()));
+    for (int i = 0; i < scan.size(); ++i)
+      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
+    if (idx.empty()) throw ProcessingError("the clipping planes placed by the initial alignment keep no scan point");
+    kept.resize(static_cast<int>(idx.size()), 3);
+    for (size_t i = 0; i < idx.size(); ++i) kept.row(static_cast<int>(i)) = scan.P.row(idx[i]);
+  }
+  const RowMatX3d metric = even_subsample(kept, options.metric_points);
+  result.metric_points = static_cast<int>(metric.rows());
+  result.stages.push_back(measure("initial_alignment", current, metric, diag, s1));
+
+  // ---- stage 2 ----
+  t = Clock::now();
+  if (options.local_fitting && !model.boxes.empty()) {
+    LocalAlignOptions o2 = options.local;
+    o2.boxes = model.boxes;
+    o2.generic_to_scan = result.initial.transform;
+    if (!o2.reporter) o2.reporter = options.reporter;
+    result.local = align_features(model.control.V, current, scan, o2);
+    current.V = result.local.V;
+  } else {
+    result.local.V = current.V;
+    if (model.boxes.empty()) result.warnings.push_back("the generic model has no feature boxes: local fitting skipped");
+  }
+  result.stages.push_back(measure("local_fitting", current, metric, diag, seconds_since(t)));
+
+  // ---- stage 3 ----
+  t = Clock::now();
+  GlobalFitOptions o3 = options.global;
+  o3.binding_edges = model.binding_edges;
+  o3.constrained_vertices = model.constrained_vertices;
+  o3.scan_clip_planes = result.initial.final_scan_planes;
+  if (!o3.reporter) o3.reporter = options.reporter;
+  result.global = fit_global(current, scan, o3);
+  current.V = result.global.V;
+  result.control = current;
+  result.stages.push_back(measure("global_fitting", current, metric, diag, seconds_since(t)));
+
+  // ---- stage 4: the displaced hierarchy ----
+  if (options.levels > 0) {
+    t = Clock::now();
+    PointCloud target_cloud;
+    target_cloud.P = kept;
+    // Median spacing of the scan points (from a few thousand of them).
+    const PointIndex index(kept);
+    const RowMatX3d probes = even_subsample(kept, 4000);
+    const KnnResult knn = index.knn(probes, 2);
+    std::vector<double> spacing;
+    for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
+      if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
+    double median = diag * 1e-3;
+    if (!spacing.empty()) {
+      std::nth_element(spacing.begin(), spacing.begin() + spacing.size() / 2, spacing.end());
+      median = std::max(spacing[spacing.size() / 2], 1e-9 * diag);
+    }
+    subdiv::PointCloudTarget::Options to;
+    to.max_distance = options.detail_max_distance * diag;
+    to.radius = options.detail_radius_spacings * median;
+    const subdiv::PointCloudTarget target(target_cloud, to);
+    subdiv::HierarchyOptions ho;
+    ho.levels = options.levels;
+    ho.reporter = options.reporter;
+    result.hierarchy = subdiv::build_hierarchy(current, target, ho);
+    const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
+    result.stages.push_back(measure("subdivision", finest, metric, diag, seconds_since(t)));
+  }
+
+  // ---- landmarks ----
+  for (const ModelLandmark& l : model.landmarks) {
+    if (l.face < 0 || l.face >= current.num_faces()) throw InvalidInput("landmark '" + l.name + "' names a face out of range");
+    const Eigen::Vector3d p = l.bary[0] * current.V.row(current.F(l.face, 0)).transpose() +
+                              l.bary[1] * current.V.row(current.F(l.face, 1)).transpose() +
+                              l.bary[2] * current.V.row(current.F(l.face, 2)).transpose();
+    result.landmarks.emplace_back(l.name, p);
+  }
+  for (const std::string& w : result.initial.warnings) result.warnings.push_back(w);
+  // Each stage should be no worse than the one before (mean distance).
+  for (size_t i = 1; i < result.stages.size(); ++i)
+    if (result.stages[i].mean > 1.05 * result.stages[i - 1].mean)
+      result.warnings.push_back("stage " + result.stages[i].name + " increased the mean distance");
+  result.seconds = seconds_since(t_start);
+  return result;
+}
+
+std::string format_stage_table(const FitResult& r) {
+  std::ostringstream out;
+  out << std::left << std::setw(20) << "stage" << std::right << std::setw(12) << "mean" << std::setw(12) << "max"
+      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(10) << "time s" << "\n";
+  for (const StageMetrics& s : r.stages) {
+    out << std::left << std::setw(20) << s.name << std::right << std::setprecision(4) << std::setw(12) << s.mean
+        << std::setw(12) << s.max << std::fixed << std::setprecision(3) << std::setw(10) << s.mean_percent
+        << std::setw(10) << s.max_percent << std::setprecision(2) << std::setw(10) << s.seconds << "\n";
+    out.unsetf(std::ios::fixed);
+  }
+  return out.str();
+}
+
+}  // namespace headforge::fit

@@ -1,0 +1,97 @@
+#pragma once
+// The whole scan fit (seed 000 §4–5): initial alignment → local feature
+// alignment → global fitting → displaced Modified Butterfly hierarchy with
+// the scan as detail target, with the table of seed 000 §7 (mean and
+// maximum distance from the scan points to the current surface after each
+// stage, in scan units and in percent of the scan's bounding-box diagonal).
+//
+// The generic model comes in as plain data (FitModel), so that any mesh
+// with the same kind of annotations can be fitted.
+//
+// Distances in the table are measured from the scan points kept by the
+// clipping planes of stage 1 (placed in the scan), evenly subsampled to at
+// most `metric_points`, to the current surface: the control mesh after
+// stages 1–3, the finest level with details after the hierarchy.
+//
+// Throws InvalidInput for an unusable scan (see the stages) and
+// ProcessingError when a stage breaks down.
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "headforge/core/mesh.h"
+#include "headforge/core/progress.h"
+#include "headforge/fit/global_fit.h"
+#include "headforge/fit/initial_alignment.h"
+#include "headforge/fit/local_alignment.h"
+#include "headforge/subdiv/hierarchy.h"
+
+namespace headforge::fit {
+
+/// A named point on the control mesh (triangle and barycentrics of
+/// F(face, 0..2)).
+struct ModelLandmark {
+  std::string name;
+  int face = -1;
+  Eigen::Vector3d bary = Eigen::Vector3d::Zero();
+};
+
+/// The generic model as the fit needs it (generic frame: +Y up, +Z face).
+struct FitModel {
+  TriMesh control;
+  std::vector<ClipPlane> clip_planes;  ///< used by stage 1 (generic frame)
+  std::vector<FeatureBox> boxes;       ///< stage 2
+  std::vector<std::array<int, 2>> binding_edges;
+  std::vector<int> constrained_vertices;
+  std::vector<ModelLandmark> landmarks;
+};
+
+struct FitOptions {
+  /// Stage options; the fit fills in the model's planes, boxes, binding
+  /// edges, constrained vertices and the stage-1 transform.
+  SilhouetteAlignOptions initial;
+  LocalAlignOptions local;
+  GlobalFitOptions global;
+  bool local_fitting = true;
+  /// Hierarchy levels (seed 000 §5; 0 skips the hierarchy).
+  int levels = 3;
+  /// Detail search: half-length along the normal as a fraction of the
+  /// diagonal, cylinder radius as a multiple of the median point spacing.
+  double detail_max_distance = 0.02;
+  double detail_radius_spacings = 1.5;
+  /// Points used for the stage table.
+  int metric_points = 100000;
+  Reporter* reporter = nullptr;
+};
+
+/// One row of the stage table.
+struct StageMetrics {
+  std::string name;  ///< initial_alignment, local_fitting, global_fitting, subdivision
+  double mean = 0.0, max = 0.0;                  ///< scan units
+  double mean_percent = 0.0, max_percent = 0.0;  ///< of the scan's diagonal
+  double seconds = 0.0;
+};
+
+struct FitResult {
+  TriMesh control;  ///< fitted control mesh (generic topology, scan coordinates)
+  SilhouetteAlignResult initial;
+  LocalAlignResult local;
+  GlobalFitResult global;
+  subdiv::HierarchyBuildResult hierarchy;  ///< empty when levels = 0
+  std::vector<StageMetrics> stages;
+  /// Fitted landmark positions (scan coordinates), in the model's order.
+  std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  double diagonal = 0.0;
+  int points = 0;          ///< scan points given
+  int metric_points = 0;   ///< points the table is measured on
+  double seconds = 0.0;
+  std::vector<std::string> warnings;
+};
+
+FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options = {});
+
+/// The stage table as text (one row per stage).
+std::string format_stage_table(const FitResult& result);
+
+}  // namespace headforge::fit

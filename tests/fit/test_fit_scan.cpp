@@ -1,0 +1,112 @@
+// The whole scan fit on an ICT head: stage table, landmarks, correspondence.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "fit/fit_fixtures.h"
+#include "headforge/core/errors.h"
+#include "headforge/fit/fit_scan.h"
+
+namespace headforge {
+namespace {
+
+std::vector<int> ict_landmark_vertices(const std::filesystem::path& dir) {
+  std::ifstream in(dir / "vertex_indices.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  return j.at("idx_to_landmark_verts").get<std::vector<int>>();
+}
+
+// The ICT skin as a fit model: neck plane, nose and mouth boxes around
+// their landmarks (68-point order: nose 27–35, mouth 48–67), the 68
+// landmarks as surface points at their vertices.
+fit::FitModel ict_model(const TriMesh& skin, const std::vector<int>& lm) {
+  fit::FitModel m;
+  m.control = skin;
+  m.clip_planes = {fit::ClipPlane(0, 1, 0, 8.57)};
+  auto box_around = [&](const std::string& name, int first, int last, double pad) {
+    Aabb b;
+    for (int i = first; i <= last; ++i) b.extend(skin.V.row(lm[i]).transpose());
+    fit::FeatureBox fb;
+    fb.name = name;
+    fb.center = b.center();
+    fb.half_extent = 0.5 * b.extent() + Eigen::Vector3d::Constant(pad);
+    fb.landmarks = {lm[first], lm[last], lm[(first + last) / 2]};
+    return fb;
+  };
+  m.boxes = {box_around("nose", 27, 35, 1.0), box_around("mouth", 48, 67, 0.8)};
+  // A face that uses each landmark vertex, with the barycentric 1 there.
+  for (size_t i = 0; i < lm.size(); ++i) {
+    for (int f = 0; f < skin.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k)
+        if (skin.F(f, k) == lm[i]) {
+          fit::ModelLandmark l;
+          l.name = "lm" + std::to_string(i);
+          l.face = f;
+          l.bary = Eigen::Vector3d::Unit(k);
+          m.landmarks.push_back(l);
+          f = skin.num_faces();
+          break;
+        }
+  }
+  return m;
+}
+
+TEST(FitScan, IctIdentityInMillimetresAndRotated) {
+  HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
+  const std::filesystem::path dir = obj.parent_path();
+  const TriMesh generic = test::ict_skin(obj);
+  const TriMesh identity = test::ict_skin(dir / "identity007.obj");
+  const std::vector<int> lm = ict_landmark_vertices(dir);
+  ASSERT_EQ(lm.size(), 68u);
+  const fit::FitModel model = ict_model(generic, lm);
+  ASSERT_EQ(model.landmarks.size(), 68u);
+  test::ScanImitation s;
+  s.points = test::sanitized_build() ? 20000 : 60000;
+  const PointCloud scan0 = test::imitate_scan(identity, s);
+  // Millimetres, turned 90° about x and a little about y, shifted.
+  const Eigen::Matrix4d M = test::similarity(
+      10.0,
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+          Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+      Eigen::Vector3d(40, -25, 600));
+  PointCloud scan;
+  scan.P = test::apply(M, scan0.P);
+  fit::FitOptions o;
+  // One hierarchy level keeps the test short (the 11,248-vertex ICT skin
+  // has 700k vertices at level 3); the benchmark runs all three.
+  o.levels = 1;
+  if (test::sanitized_build()) o.initial.resolutions = {32, 64, 96};
+  const fit::FitResult r = fit::fit_scan(model, scan, o);
+  std::cout << fit::format_stage_table(r) << "total " << r.seconds << " s, " << r.metric_points << " of "
+            << r.points << " points measured\n";
+  for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
+  for (const auto& it : r.global.iterations)
+    std::cout << "  global: mean " << it.before.mean << " lambda " << it.smoothness << " E " << it.energy << " (" << it.seconds << " s)\n";
+  ASSERT_EQ(r.stages.size(), 4u);
+  // Each stage no worse than the one before (5% slack for the noise of a
+  // distance that is already at the noise floor).
+  for (size_t i = 1; i < r.stages.size(); ++i) EXPECT_LE(r.stages[i].mean, 1.05 * r.stages[i - 1].mean) << i;
+  // Global fitting reaches near the noise floor: σ = 0.1% of the diagonal
+  // per axis puts points σ·√(2/π) ≈ 0.08% from the true surface on average.
+  EXPECT_LT(r.stages[2].mean_percent, 0.15);
+  // Landmarks (no landmarks given to the fit): the truth is the identity's
+  // landmark vertex, placed by M.
+  const RowMatX3d truth = test::apply(M, identity.V);
+  double sum = 0.0;
+  for (size_t i = 0; i < lm.size(); ++i) sum += (r.landmarks[i].second - truth.row(lm[i]).transpose()).norm();
+  const double landmark_mm = sum / lm.size();
+  // Vertex correspondence over the skin (mm).
+  const double corr_mm = (r.control.V - truth).rowwise().norm().mean();
+  std::cout << "landmark error mean " << landmark_mm << " mm, vertex correspondence mean " << corr_mm << " mm\n";
+  // Measured 3.9 mm (landmarks) and 5.1 mm (all skin vertices, including
+  // the neck below the clipping plane, which has no data to follow) with
+  // 150,000 points; the bounds leave 30% for the smaller scan. A person
+  // picking landmarks is off by about 2 mm: not reached yet.
+  EXPECT_LT(landmark_mm, 5.0);
+  EXPECT_LT(corr_mm, 6.5);
+}
+
+}  // namespace
+}  // namespace headforge
