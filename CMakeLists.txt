@@ -45,6 +45,9 @@ target_compile_definitions(headforge PUBLIC
   HEADFORGE_VERSION="${PROJECT_VERSION}"
   HEADFORGE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(headforge PUBLIC ${HEADFORGE_DEPS})
+# Where load_generic_head() finds the committed generic head by default.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/headforge/generic/generic_head.cpp PROPERTIES
+  COMPILE_DEFINITIONS "HEADFORGE_GENERIC_HEAD_DIR=\"${CMAKE_SOURCE_DIR}/assets/generic_head\"")
 
 # ---- command-line program ----
 file(GLOB HEADFORGE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cli/*.cpp)
