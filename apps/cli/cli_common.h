@@ -50,5 +50,6 @@ void register_isosurface_command(CLI::App& app, CliContext& ctx);
 void register_demo_command(CLI::App& app, CliContext& ctx);
 void register_subdivide_command(CLI::App& app, CliContext& ctx);
 void register_hierarchy_command(CLI::App& app, CliContext& ctx);
+void register_show_generic_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   register_demo_command(app, ctx);
   register_subdivide_command(app, ctx);
   register_hierarchy_command(app, ctx);
+  register_show_generic_command(app, ctx);
 
   try {
     app.parse(argc, argv);
