@@ -58,6 +58,9 @@ find_library(HEADFORGE_GMPXX_LIBRARY gmpxx REQUIRED)
 find_library(HEADFORGE_GMP_LIBRARY gmp REQUIRED)
 find_library(HEADFORGE_MPFR_LIBRARY mpfr REQUIRED)
 target_link_libraries(headforge PRIVATE ${HEADFORGE_GMPXX_LIBRARY} ${HEADFORGE_MPFR_LIBRARY} ${HEADFORGE_GMP_LIBRARY})
+# Where load_generic_head() finds the committed generic head by default.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/headforge/generic/generic_head.cpp PROPERTIES
+  COMPILE_DEFINITIONS "HEADFORGE_GENERIC_HEAD_DIR=\"${CMAKE_SOURCE_DIR}/assets/generic_head\"")
 
 # ---- command-line program ----
 file(GLOB HEADFORGE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cli/*.cpp)
