@@ -247,10 +247,16 @@ void check_annotations(const TriMesh& mesh, const Annotations& a) {
   // coarse control mesh the three keep their order to within 0.5 mm.
   EXPECT_GE(y("pogonion") + 0.5, y("gnathion"));
   EXPECT_GE(y("gnathion") + 0.5, y("menton"));
-  EXPECT_LT(z("nasion"), z("glabella"));
-  EXPECT_LT(z("subnasale"), z("labrale_superius"));
-  EXPECT_LT(z("mentolabial_sulcus"), z("pogonion"));
-  EXPECT_LT(z("mentolabial_sulcus"), z("labrale_inferius"));
+  // The deepest points lie behind the chord of their neighbours (in the y–z plane).
+  const auto behind_chord = [&](const char* p, const char* a, const char* b) {
+    const Eigen::Vector2d P(y(p), z(p)), A(y(a), z(a)), B(y(b), z(b));
+    Eigen::Vector2d n(-(B - A).y(), (B - A).x());
+    if (n.y() < 0) n = -n;
+    return (P - A).dot(n) < 0;
+  };
+  EXPECT_TRUE(behind_chord("nasion", "glabella", "pronasale"));
+  EXPECT_TRUE(behind_chord("subnasale", "labrale_superius", "pronasale"));
+  EXPECT_TRUE(behind_chord("mentolabial_sulcus", "labrale_inferius", "pogonion"));
   // The preauricular point is in front of the tragus, the zygion in front of both, the ear behind the eye.
   EXPECT_GT(z("preauricular_left"), z("ear_left_10"));
   EXPECT_GT(z("zygion_left"), z("preauricular_left"));
@@ -434,12 +440,21 @@ TEST(GenericHeadAsset, AnnotationsAgreeWithTheIctHead) {
   HEADFORGE_REQUIRE_DATA(ict_dir, "ict/generic_neutral_mesh.obj");
   const IctHead ict = load_ict_head(ict_dir.parent_path());
   const GenericHead head = load_generic_head(dir);
-  // Each landmark sits within the control mesh's fidelity bound (6 mm max
-  // distance of ICT vertices to the control mesh) of the ICT vertex it came
-  // from; the midline projection adds nothing (both lie on x = 0).
+  // Landmarks carried by closest points sit within the control mesh's
+  // fidelity bound (6 mm max distance of ICT vertices to the control mesh)
+  // of the ICT vertex they came from. The midline profile points are found
+  // again on the control mesh's own midline by their definitions; on flat
+  // stretches (back of the head, nasal dorsum) the coarse mesh moves such an
+  // extreme by up to about one edge (12 mm on the scalp).
+  const LandmarkSet* profile = nullptr;
+  for (const auto& s : head.annotations.landmark_sets)
+    if (s.name == "midline_profile") profile = &s;
+  ASSERT_NE(profile, nullptr);
   for (const Landmark& l : head.annotations.landmarks) {
-    if (l.ict_vertex < 0 || l.name == "stomion") continue;
-    EXPECT_LT((ict.skin.V.row(l.ict_vertex).transpose() - l.position).norm(), 6.0) << l.name;
+    if (l.ict_vertex < 0) continue;
+    const bool refound = std::count(profile->landmarks.begin(), profile->landmarks.end(), l.name) > 0;
+    EXPECT_LT((ict.skin.V.row(l.ict_vertex).transpose() - l.position).norm(), refound ? 12.0 : 6.0)
+        << l.name << " at " << l.position.transpose() << ", ICT " << ict.skin.V.row(l.ict_vertex);
   }
   // Regenerating from the ICT data gives the committed file.
   const Annotations again = annotate_generic_head(head.control, head.annotations.mirror, ict);

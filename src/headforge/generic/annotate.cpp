@@ -199,6 +199,103 @@ std::vector<char> largest_component(const Topology& topo, const std::vector<char
   return out;
 }
 
+/// The points of the midline profile by their definitions
+/// (docs/generic_annotations.md), among the points V(midline) on x = 0: the
+/// ICT midline vertices, or points on a control mesh's midline curve. `lm`
+/// are the 68 landmark positions on the same surface, `tragus_y` the height
+/// of the tragus. Returns (name, index into V), in a fixed order.
+std::vector<std::pair<std::string, int>> midline_profile(const RowMatX3d& V, const std::vector<int>& midline,
+                                                         const std::vector<Vec3>& lm68, double tragus_y,
+                                                         double menton_depth_mm) {
+  auto lm = [&](int i) { return lm68[i]; };
+  const std::vector<int> front = filter(midline, [&](int v) { return V(v, 2) > 0.0; });
+  // Reference heights from the 68 landmarks.
+  double brow_y = -1e300;
+  for (int i = 17; i <= 26; ++i) brow_y = std::max(brow_y, lm(i).y());
+  const double inner_brow_y = 0.5 * (lm(21).y() + lm(22).y());
+  const Vec3 subnasal68 = lm(33), lower_lip68 = lm(57), chin68 = lm(8);
+
+  const int vertex = extreme(midline, V, Vec3::UnitY());
+  const int pronasale = extreme(front, V, Vec3::UnitZ());
+  const int glabella = extreme(
+      filter(front, [&](int v) { return V(v, 1) >= inner_brow_y - 10.0 && V(v, 1) <= brow_y + 20.0; }), V,
+      Vec3::UnitZ());
+  require(glabella, "glabella");
+  const int nasion = deepest_behind_chord(front, V, glabella, pronasale);
+  require(nasion, "nasion");
+  // Rhinion: on the nasal dorsum half-way down from nasion to pronasale.
+  const double rh_y = 0.5 * (V(nasion, 1) + V(pronasale, 1));
+  int rhinion = -1;
+  {
+    double best = 1e300;
+    for (int v : front)
+      if (V(v, 1) < V(nasion, 1) && V(v, 1) > V(pronasale, 1) && V(v, 2) > V(nasion, 2) - 1.0 &&
+          std::abs(V(v, 1) - rh_y) < best)
+        best = std::abs(V(v, 1) - rh_y), rhinion = v;
+  }
+  require(rhinion, "rhinion");
+  // Stomion: where the lips meet, the midline inner-lip points of the 68.
+  const Vec3 stomion_mid = 0.5 * (lm(62) + lm(66));
+  const int labrale_superius = extreme(
+      filter(front, [&](int v) { return V(v, 1) > stomion_mid.y() && V(v, 1) < subnasal68.y(); }), V, Vec3::UnitZ());
+  require(labrale_superius, "labrale superius");
+  const int subnasale = deepest_behind_chord(
+      filter(front, [&](int v) { return V(v, 2) < V(pronasale, 2) - 5.0; }), V, labrale_superius, pronasale);
+  require(subnasale, "subnasale");
+  int mid_philtrum = -1;
+  {
+    const double y = 0.5 * (V(subnasale, 1) + V(labrale_superius, 1));
+    double best = 1e300;
+    for (int v : front)
+      if (V(v, 1) > V(labrale_superius, 1) && V(v, 1) < V(subnasale, 1) && V(v, 2) > V(subnasale, 2) - 3.0 &&
+          std::abs(V(v, 1) - y) < best)
+        best = std::abs(V(v, 1) - y), mid_philtrum = v;
+  }
+  require(mid_philtrum, "mid-philtrum");
+  const int labrale_inferius = extreme(
+      filter(front, [&](int v) { return V(v, 1) < stomion_mid.y() && V(v, 1) > lower_lip68.y() - 3.0; }), V,
+      Vec3::UnitZ());
+  require(labrale_inferius, "labrale inferius");
+  const int pogonion = extreme(
+      filter(front, [&](int v) { return V(v, 1) < lower_lip68.y() - 5.0 && V(v, 1) > chin68.y() - 10.0; }), V,
+      Vec3::UnitZ());
+  require(pogonion, "pogonion");
+  const int mentolabial = deepest_behind_chord(front, V, labrale_inferius, pogonion);
+  require(mentolabial, "mentolabial sulcus");
+  const int menton = extreme(filter(front,
+                                    [&](int v) {
+                                      return V(v, 1) < V(pogonion, 1) && V(v, 2) >= V(pogonion, 2) - menton_depth_mm;
+                                    }),
+                             V, -Vec3::UnitY());
+  require(menton, "menton");
+  const int gnathion = extreme(
+      filter(front, [&](int v) { return V(v, 1) <= V(pogonion, 1) && V(v, 1) >= V(menton, 1) &&
+                                        V(v, 2) >= V(menton, 2) - 1e-9; }),
+      V, Vec3(0, -1, 1).normalized());
+  require(gnathion, "gnathion");
+
+  int stomion = -1;
+  {
+    double best = 1e300;
+    for (int v : front) {
+      const double d = (Eigen::Vector2d(V(v, 1), V(v, 2)) - Eigen::Vector2d(stomion_mid.y(), stomion_mid.z())).norm();
+      if (d < best) best = d, stomion = v;
+    }
+  }
+  const int opisthocranion = extreme(filter(midline, [&](int v) { return V(v, 1) > tragus_y; }), V, -Vec3::UnitZ());
+  std::vector<std::pair<std::string, int>> out = {
+      {"vertex", vertex},           {"opisthocranion", opisthocranion},
+      {"glabella", glabella},       {"nasion", nasion},
+      {"rhinion", rhinion},         {"pronasale", pronasale},
+      {"subnasale", subnasale},     {"mid_philtrum", mid_philtrum},
+      {"labrale_superius", labrale_superius}, {"stomion", stomion},
+      {"labrale_inferius", labrale_inferius}, {"mentolabial_sulcus", mentolabial},
+      {"pogonion", pogonion},       {"gnathion", gnathion},
+      {"menton", menton}};
+  for (const auto& p : out) require(p.second, p.first);
+  return out;
+}
+
 }  // namespace
 
 const std::vector<std::string>& multipie68_names() {
@@ -247,71 +344,9 @@ IctFeatures locate_ict_features(const IctHead& ict, const AnnotateOptions& o) {
   if (midline.size() < 20) not_found("the midline (vertices on x = 0)");
   const std::vector<int> front = filter(midline, [&](int v) { return V(v, 2) > 0.0; });
 
-  // Reference heights from the 68 landmarks.
+  const Vec3 chin68 = lm(8);
   double brow_y = -1e300;
   for (int i = 17; i <= 26; ++i) brow_y = std::max(brow_y, lm(i).y());
-  const double eye_top_y = 0.25 * (lm(37).y() + lm(38).y() + lm(43).y() + lm(44).y());
-  const Vec3 subnasal68 = lm(33), lower_lip68 = lm(57), chin68 = lm(8);
-
-  // ---- midline profile
-  const int vertex = extreme(midline, V, Vec3::UnitY());
-  const int pronasale = extreme(front, V, Vec3::UnitZ());
-  const int glabella = extreme(
-      filter(front, [&](int v) { return V(v, 1) >= eye_top_y && V(v, 1) <= brow_y + 20.0; }), V, Vec3::UnitZ());
-  require(glabella, "glabella");
-  const int nasion = deepest_behind_chord(front, V, glabella, pronasale);
-  require(nasion, "nasion");
-  // Rhinion: on the nasal dorsum half-way down from nasion to pronasale.
-  const double rh_y = 0.5 * (V(nasion, 1) + V(pronasale, 1));
-  int rhinion = -1;
-  {
-    double best = 1e300;
-    for (int v : front)
-      if (V(v, 1) < V(nasion, 1) && V(v, 1) > V(pronasale, 1) && V(v, 2) > V(nasion, 2) - 1.0 &&
-          std::abs(V(v, 1) - rh_y) < best)
-        best = std::abs(V(v, 1) - rh_y), rhinion = v;
-  }
-  require(rhinion, "rhinion");
-  // Stomion: where the lips meet, the midline inner-lip points of the 68.
-  const int stomion = ict.landmarks68[62];
-  const Vec3 stomion_mid = 0.5 * (lm(62) + lm(66));
-  const int labrale_superius = extreme(
-      filter(front, [&](int v) { return V(v, 1) > stomion_mid.y() && V(v, 1) < subnasal68.y(); }), V, Vec3::UnitZ());
-  require(labrale_superius, "labrale superius");
-  const int subnasale = deepest_behind_chord(
-      filter(front, [&](int v) { return V(v, 2) < V(pronasale, 2) - 5.0; }), V, labrale_superius, pronasale);
-  require(subnasale, "subnasale");
-  int mid_philtrum = -1;
-  {
-    const double y = 0.5 * (V(subnasale, 1) + V(labrale_superius, 1));
-    double best = 1e300;
-    for (int v : front)
-      if (V(v, 1) > V(labrale_superius, 1) && V(v, 1) < V(subnasale, 1) && V(v, 2) > V(subnasale, 2) - 3.0 &&
-          std::abs(V(v, 1) - y) < best)
-        best = std::abs(V(v, 1) - y), mid_philtrum = v;
-  }
-  require(mid_philtrum, "mid-philtrum");
-  const int labrale_inferius = extreme(
-      filter(front, [&](int v) { return V(v, 1) < stomion_mid.y() && V(v, 1) > lower_lip68.y() - 3.0; }), V,
-      Vec3::UnitZ());
-  require(labrale_inferius, "labrale inferius");
-  const int pogonion = extreme(
-      filter(front, [&](int v) { return V(v, 1) < lower_lip68.y() - 5.0 && V(v, 1) > chin68.y() - 10.0; }), V,
-      Vec3::UnitZ());
-  require(pogonion, "pogonion");
-  const int mentolabial = deepest_behind_chord(front, V, labrale_inferius, pogonion);
-  require(mentolabial, "mentolabial sulcus");
-  const int menton = extreme(filter(front,
-                                    [&](int v) {
-                                      return V(v, 1) < V(pogonion, 1) && V(v, 2) >= V(pogonion, 2) - o.menton_depth_mm;
-                                    }),
-                             V, -Vec3::UnitY());
-  require(menton, "menton");
-  const int gnathion = extreme(
-      filter(front, [&](int v) { return V(v, 1) <= V(pogonion, 1) && V(v, 1) >= V(menton, 1) &&
-                                        V(v, 2) >= V(menton, 2) - 1e-9; }),
-      V, Vec3(0, -1, 1).normalized());
-  require(gnathion, "gnathion");
 
   // ---- left ear: the flap stands off the head surface a ray towards the midline reaches next
   const Topology topo = build_topology(skin);
@@ -535,22 +570,11 @@ IctFeatures locate_ict_features(const IctHead& ict, const AnnotateOptions& o) {
       if (!ear[v] && (row(V, v) - c).norm() < best) best = (row(V, v) - c).norm(), gonion = v;
   }
 
-  add("vertex", vertex);
-  add("opisthocranion",
-      extreme(filter(midline, [&](int v) { return V(v, 1) > V(tragus, 1); }), V, -Vec3::UnitZ()));
-  add("glabella", glabella);
-  add("nasion", nasion);
-  add("rhinion", rhinion);
-  add("pronasale", pronasale);
-  add("subnasale", subnasale);
-  add("mid_philtrum", mid_philtrum);
-  add("labrale_superius", labrale_superius);
-  add("stomion", stomion);
-  add("labrale_inferius", labrale_inferius);
-  add("mentolabial_sulcus", mentolabial);
-  add("pogonion", pogonion);
-  add("gnathion", gnathion);
-  add("menton", menton);
+  {
+    std::vector<Vec3> lm68;
+    for (int i = 0; i < 68; ++i) lm68.push_back(lm(i));
+    for (const auto& p : midline_profile(V, midline, lm68, V(tragus, 1), o.menton_depth_mm)) add(p.first, p.second);
+  }
   add("preauricular_left", preauricular);
   add("zygion_left", zygion);
   add("gonion_left", gonion);
@@ -566,7 +590,7 @@ IctFeatures locate_ict_features(const IctHead& ict, const AnnotateOptions& o) {
       }
     return best;
   };
-  const int mouth = loop_near(stomion_mid);
+  const int mouth = loop_near(0.5 * (lm(62) + lm(66)));
   Vec3 eye_l = Vec3::Zero(), eye_r = Vec3::Zero();
   for (int i = 0; i < 6; ++i) eye_l += lm(42 + i) / 6.0, eye_r += lm(36 + i) / 6.0;
   const int el = loop_near(eye_l), er = loop_near(eye_r);
@@ -578,6 +602,7 @@ IctFeatures locate_ict_features(const IctHead& ict, const AnnotateOptions& o) {
 
   // ---- nostrils: nose-base surfaces whose normal looks at the opposite wall
   {
+    const int subnasale = out.find("subnasale"), pronasale = out.find("pronasale");
     const double half_width = std::abs(lm(35).x()) + 4.0;
     std::vector<int> cand = filter(all, [&](int v) {
       return std::abs(V(v, 0)) < half_width && V(v, 1) > V(subnasale, 1) - 4.0 && V(v, 1) < V(pronasale, 1) &&
@@ -616,43 +641,59 @@ struct Placer {
     return {cp.face, cp.bary};
   }
 
+  /// Barycentrics of the points of face f on the plane x = 0 (two for a
+  /// face the plane crosses or touches along an edge).
+  std::vector<Vec3> plane_points(int f) const {
+    const RowMatX3d& V = control.V;
+    std::vector<Vec3> bs;
+    for (int k = 0; k < 3; ++k) {
+      const int i = control.F(f, k), j = control.F(f, (k + 1) % 3);
+      const double xi = V(i, 0), xj = V(j, 0);
+      if (std::abs(xi) <= eps) {
+        Vec3 b = Vec3::Zero();
+        b(k) = 1.0;
+        bs.push_back(b);
+      } else if (std::abs(xj) > eps && (xi > 0) != (xj > 0)) {
+        const double t = xi / (xi - xj);
+        Vec3 b = Vec3::Zero();
+        b(k) = 1.0 - t;
+        b((k + 1) % 3) = t;
+        bs.push_back(b);
+      }
+    }
+    return bs;
+  }
+
   /// Closest point to p on the curve where the mesh meets x = 0.
   SurfacePoint closest_on_midline(const Vec3& p) const {
-    const RowMatX3d& V = control.V;
     SurfacePoint best;
     double bd = std::numeric_limits<double>::infinity();
     for (int f = 0; f < control.num_faces(); ++f) {
-      std::vector<Vec3> bs;  // barycentrics of the face's points on the plane
-      for (int k = 0; k < 3; ++k) {
-        const int i = control.F(f, k), j = control.F(f, (k + 1) % 3);
-        const double xi = V(i, 0), xj = V(j, 0);
-        if (std::abs(xi) <= eps) {
-          Vec3 b = Vec3::Zero();
-          b(k) = 1.0;
-          bs.push_back(b);
-        } else if (std::abs(xj) > eps && (xi > 0) != (xj > 0)) {
-          const double t = xi / (xi - xj);
-          Vec3 b = Vec3::Zero();
-          b(k) = 1.0 - t;
-          b((k + 1) % 3) = t;
-          bs.push_back(b);
-        }
-      }
+      const std::vector<Vec3> bs = plane_points(f);
       if (bs.size() != 2) continue;
-      auto pos = [&](const Vec3& b) {
-        Vec3 x = Vec3::Zero();
-        for (int k = 0; k < 3; ++k) x += b(k) * row(V, control.F(f, k));
-        return x;
-      };
-      const Vec3 a = pos(bs[0]), c = pos(bs[1]);
+      const Vec3 a = surface_position(control, {f, bs[0]}), c = surface_position(control, {f, bs[1]});
       const double len2 = (c - a).squaredNorm();
       const double t = len2 > 0 ? std::clamp((p - a).dot(c - a) / len2, 0.0, 1.0) : 0.0;
       const Vec3 b = (1 - t) * bs[0] + t * bs[1];
-      const double d = (pos(b) - p).norm();
+      const double d = (surface_position(control, {f, b}) - p).norm();
       if (d < bd) bd = d, best = {f, b};
     }
     if (best.face < 0) throw InvalidInput("the control mesh does not cross the midline plane x = 0");
     return best;
+  }
+
+  /// The end points of the segments where the mesh meets x = 0 (each with
+  /// the triangle it was found in).
+  std::vector<SurfacePoint> midline_curve() const {
+    std::vector<SurfacePoint> out;
+    for (int f = 0; f < control.num_faces(); ++f) {
+      const std::vector<Vec3> bs = plane_points(f);
+      if (bs.size() != 2) continue;
+      out.push_back({f, bs[0]});
+      out.push_back({f, bs[1]});
+    }
+    if (out.empty()) throw InvalidInput("the control mesh does not cross the midline plane x = 0");
+    return out;
   }
 
   SurfacePoint mirrored(const SurfacePoint& p) const {
@@ -707,12 +748,19 @@ Annotations annotate_generic_head(const TriMesh& control, const std::vector<int>
 
   // ---------------------------------------------------------- landmarks
   int next_mid = 1, next_left = 101;
-  auto add_point = [&](const std::string& name, Side side, int ict_vertex, const Vec3& target) {
+  // Places a landmark at `target` (closest point; on the midline curve for
+  // midline points) or, when `at` is given, exactly there.
+  auto add_point = [&](const std::string& name, Side side, int ict_vertex, const Vec3& target,
+                       const SurfacePoint* at = nullptr) {
     Landmark l;
     l.name = name;
     l.side = side;
     l.ict_vertex = ict_vertex;
-    if (side == Side::Midline) {
+    if (at) {
+      l.id = side == Side::Midline ? next_mid++ : next_left++;
+      l.mirror = name;
+      l.point = *at;
+    } else if (side == Side::Midline) {
       l.id = next_mid++;
       l.mirror = name;
       Vec3 t = target;
@@ -762,20 +810,36 @@ Annotations annotate_generic_head(const TriMesh& control, const std::vector<int>
       right.ict_vertex = ict.landmarks68[j];
     }
   }
-  for (const auto& p : feat.points) {
-    const bool is_left = p.first.find("_left") != std::string::npos;
-    Vec3 target = row(IV, p.second);
-    if (p.first == "stomion") {  // where the lips meet: between the inner-lip midpoints
-      target = 0.5 * (row(IV, ict.landmarks68[62]) + row(IV, ict.landmarks68[66]));
-    }
-    add_point(p.first, is_left ? Side::Left : Side::Midline, p.second, target);
-  }
   std::vector<std::string> ear14_left, ear14_right;
   for (size_t k = 0; k < feat.left_ear14.size(); ++k) {
     const std::string name = std::string("ear_left_") + (k + 1 < 10 ? "0" : "") + std::to_string(k + 1);
     add_point(name, Side::Left, feat.left_ear14[k], row(IV, feat.left_ear14[k]));
     ear14_left.push_back(name);
     ear14_right.push_back(right_name(name));
+  }
+  for (const auto& p : feat.points)
+    if (p.first.find("_left") != std::string::npos) add_point(p.first, Side::Left, p.second, row(IV, p.second));
+  // The midline profile points by the same definitions on the control mesh's
+  // own midline curve (so that e.g. pronasale is its most anterior point),
+  // with the ICT vertex found by them on the ICT skin.
+  {
+    const std::vector<SurfacePoint> curve = placer.midline_curve();
+    RowMatX3d CP(curve.size(), 3);
+    std::vector<int> all_curve(curve.size());
+    for (size_t k = 0; k < curve.size(); ++k) {
+      CP.row(k) = surface_position(control, curve[k]).transpose();
+      CP(k, 0) = 0.0;
+      all_curve[k] = int(k);
+    }
+    std::vector<Vec3> lm68;
+    for (int i = 0; i < 68; ++i) lm68.push_back(a.find_landmark(mp[i])->position);
+    std::vector<std::string> names;
+    for (const auto& p : midline_profile(CP, all_curve, lm68, a.find_landmark("ear_left_10")->position.y(),
+                                         o.menton_depth_mm)) {
+      add_point(p.first, Side::Midline, feat.find(p.first), Vec3::Zero(), &curve[p.second]);
+      names.push_back(p.first);
+    }
+    a.landmark_sets.push_back({"midline_profile", names});
   }
 
   // ---------------------------------------------------------- landmark sets
