@@ -6,8 +6,9 @@
 // the 68 Multi-PIE landmarks, or by a geometric construction on the skin
 // (extreme, deepest or most lateral points of the midline profile, of the ear
 // and of the face; see docs/generic_annotations.md for each definition) — and
-// carried to the control mesh by closest points. Features of the subject's
-// left side (+X) and of the midline are placed; the right side is their
+// carried to the control mesh by closest points; the midline profile points
+// are found again by the same definitions on the control mesh's own midline
+// curve. Features of the subject's left side (+X) and of the midline are placed; the right side is their
 // mirror image through the control mesh's mirror map, so left/right pairs are
 // exact mirror images. Midline points are placed on the intersection of the
 // control mesh with the plane x = 0.
