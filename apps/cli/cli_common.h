@@ -56,5 +56,6 @@ void register_register_command(CLI::App& app, CliContext& ctx);
 void register_warp_command(CLI::App& app, CliContext& ctx);
 void register_distance_command(CLI::App& app, CliContext& ctx);
 void register_registration_study_command(CLI::App& app, CliContext& ctx);
+void register_fit_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli

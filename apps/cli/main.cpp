@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   register_warp_command(app, ctx);
   register_distance_command(app, ctx);
   register_registration_study_command(app, ctx);
+  register_fit_command(app, ctx);
 
   try {
     app.parse(argc, argv);

@@ -7,7 +7,10 @@
 #include <sstream>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/mesh_index.h"
 #include "headforge/core/point_index.h"
+#include "headforge/viz/colormap.h"
+#include "headforge/viz/render.h"
 
 namespace headforge::fit {
 
@@ -161,6 +164,50 @@ std::string format_stage_table(const FitResult& r) {
     out.unsetf(std::ios::fixed);
   }
   return out.str();
+}
+
+viz::Image fit_preview(const TriMesh& surface, const PointCloud& scan, const FitResult& r) {
+  const Eigen::Vector3d up = r.initial.rotation * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d face = r.initial.rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d left = r.initial.rotation * Eigen::Vector3d::UnitX();
+  const Aabb box = bounding_box(surface.V);
+  const int size = 360;
+  auto render_surface = [&](const Eigen::Vector3d& forward) {
+    viz::Renderer rr(viz::fit_camera(box, forward, up, size, size));
+    rr.draw_mesh(surface);
+    return rr.image();
+  };
+  auto render_points = [&](const Eigen::Vector3d& forward, const RowMatX3d* colors) {
+    viz::Renderer rr(viz::fit_camera(box, forward, up, size, size));
+    rr.draw_points(scan.P, viz::kGray, 0.8, -1, colors);
+    return rr.image();
+  };
+  // Distances of (a subsample of) the scan points to the fitted surface.
+  const int stride = std::max(1, scan.size() / 60000);
+  PointCloud sub;
+  sub.P.resize((scan.size() + stride - 1) / stride, 3);
+  for (int i = 0; i < sub.P.rows(); ++i) sub.P.row(i) = scan.P.row(i * stride);
+  const MeshIndex index(surface);
+  const ClosestPoints cp = index.closest_points(sub.P);
+  std::vector<double> sorted(cp.distance.data(), cp.distance.data() + cp.distance.size());
+  std::sort(sorted.begin(), sorted.end());
+  const double top = std::max(sorted.empty() ? 0.0 : sorted[static_cast<size_t>(0.95 * (sorted.size() - 1))], 1e-12);
+  RowMatX3d colors(sub.P.rows(), 3);
+  for (int i = 0; i < sub.P.rows(); ++i) {
+    const viz::Rgb c = viz::map_color(cp.distance[i] / top);
+    colors.row(i) << c.r / 255.0, c.g / 255.0, c.b / 255.0;
+  }
+  viz::Renderer heat(viz::fit_camera(box, -face, up, size, size));
+  heat.draw_points(sub.P, viz::kGray, 1.2, -1, &colors);
+  const viz::Image row1 = viz::hstack({viz::with_caption(render_surface(-face), "fit, front"),
+                                       viz::with_caption(render_surface(-left), "fit, side"),
+                                       viz::with_caption(render_points(-face, nullptr), "scan, front"),
+                                       viz::with_caption(render_points(-left, nullptr), "scan, side")});
+  const viz::Image row2 =
+      viz::hstack({viz::with_caption(heat.image(), "scan points: distance to the fit"),
+                   viz::colorbar(0.0, top, "distance (scan units, 95th percentile at top)", viz::Colormap::Viridis,
+                                 size)});
+  return viz::vstack({row1, row2});
 }
 
 }  // namespace headforge::fit

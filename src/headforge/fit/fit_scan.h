@@ -26,6 +26,7 @@
 #include "headforge/fit/initial_alignment.h"
 #include "headforge/fit/local_alignment.h"
 #include "headforge/subdiv/hierarchy.h"
+#include "headforge/viz/image.h"
 
 namespace headforge::fit {
 
@@ -93,5 +94,11 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
 
 /// The stage table as text (one row per stage).
 std::string format_stage_table(const FitResult& result);
+
+/// Front and side renders of the fitted surface (e.g. the finest level)
+/// beside the scan's points, seen in the head's frame found by stage 1, and
+/// the scan points coloured by their distance to the surface with a colour
+/// bar (scale: the 95th percentile of the distances).
+viz::Image fit_preview(const TriMesh& surface, const PointCloud& scan, const FitResult& result);
 
 }  // namespace headforge::fit

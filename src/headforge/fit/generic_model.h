@@ -1,0 +1,24 @@
+#pragma once
+// The generic head asset (generic/generic_head.h) as the plain-data model
+// the scan fit uses (fit/fit_scan.h).
+#include "headforge/fit/fit_scan.h"
+#include "headforge/generic/generic_head.h"
+
+namespace headforge::fit {
+
+struct GenericModelOptions {
+  /// Use the annotations' back-of-head clipping plane in the initial
+  /// alignment too. Off by default: on scans with holes at the crown it
+  /// removes the far side of the head that covers them (docs/fit.md).
+  bool clip_back_of_head = false;
+  /// Use the neck plane.
+  bool clip_neck = true;
+};
+
+/// Control mesh, clipping planes (by name: "neck", "back_of_head"), feature
+/// boxes (their landmarks by the landmarks' nearest vertices), binding
+/// edges, constrained vertices and every landmark. Throws InvalidInput when
+/// a box names an unknown landmark.
+FitModel fit_model_from(const generic::GenericHead& head, const GenericModelOptions& options = {});
+
+}  // namespace headforge::fit
