@@ -56,6 +56,7 @@ void register_register_command(CLI::App& app, CliContext& ctx);
 void register_warp_command(CLI::App& app, CliContext& ctx);
 void register_distance_command(CLI::App& app, CliContext& ctx);
 void register_registration_study_command(CLI::App& app, CliContext& ctx);
+void register_fit_command(CLI::App& app, CliContext& ctx);
 void register_make_generic_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli
