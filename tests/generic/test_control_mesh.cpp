@@ -37,6 +37,38 @@ double neck_y(const TriMesh& m) {
   return m.V(t.boundary_loops.at(0).at(0), 1);
 }
 
+// evaluate_control_mesh on small meshes with known answers: a symmetric
+// two-triangle strip, the same with one vertex moved off its mirror place,
+// and with a triangle folded over its neighbour.
+TEST(ControlMeshEvaluation, KnownAnswers) {
+  TriMesh m;
+  m.V.resize(4, 3);
+  m.V << 0, 0, 0, 0, 1, 0, 1, 0, 0, -1, 0, 0;  // midline edge 0-1, wings 2 (x>0) and 3 (x<0)
+  m.F.resize(2, 3);
+  m.F << 0, 2, 1, 0, 1, 3;
+  const std::vector<int> mirror{0, 1, 3, 2};
+  ControlMeshDiagnostics q = evaluate_control_mesh(m, mirror);
+  EXPECT_EQ(q.num_vertices, 4);
+  EXPECT_EQ(q.num_midline_vertices, 2);
+  EXPECT_EQ(q.max_mirror_error, 0.0);
+  EXPECT_EQ(q.folded_faces, 0);
+  EXPECT_EQ(q.degenerate_faces, 0);
+  EXPECT_DOUBLE_EQ(q.fraction_min_angle_ge_15, 1.0);  // right isosceles triangles: 45 degrees
+  EXPECT_EQ(mirror_map_from_positions(m, 1e-12), mirror);
+
+  TriMesh moved = m;
+  moved.V(2, 1) = 0.1;
+  q = evaluate_control_mesh(moved, mirror);
+  EXPECT_NEAR(q.max_mirror_error, 0.1 / bounding_box(moved.V).diagonal(), 1e-15);
+  EXPECT_EQ(mirror_map_from_positions(moved, 1e-3)[2], -1);
+
+  TriMesh folded = m;
+  folded.V(3, 0) = 1.0;  // the second triangle now lies on top of the first, facing away
+  folded.V(3, 2) = 1e-3;
+  q = evaluate_control_mesh(folded, mirror);
+  EXPECT_EQ(q.folded_faces, 2);
+}
+
 TEST(ControlMesh, OneManifoldSurfaceWithOneNeckLoop) {
   const TriMesh m = asset();
   // The range, with room for the butterfly levels (see docs/generic.md).
