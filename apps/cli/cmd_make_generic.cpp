@@ -9,7 +9,9 @@
 
 #include "cli_common.h"
 #include "headforge/core/errors.h"
+#include "headforge/generic/annotate.h"
 #include "headforge/generic/control_mesh.h"
+#include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
 #include "headforge/io/file_util.h"
 #include "headforge/io/mesh_io.h"
@@ -85,7 +87,7 @@ void register_make_generic_command(CLI::App& app, CliContext& ctx) {
   auto* sub = app.add_subcommand("make-generic", "Build the generic head's control mesh from the ICT Face Model");
   auto a = std::make_shared<MakeGenericArgs>();
   sub->add_option("--ict", a->ict, "ICT FaceXModel folder (default: $HEADFORGE_DATA/ict or ../shared/data/ict)");
-  sub->add_option("-o,--output", a->output, "Output folder (control_mesh.ply is written there)")->required();
+  sub->add_option("-o,--output", a->output, "Output folder (control_mesh.ply and annotations.json)")->required();
   sub->add_option("--json", a->json, "Also write the quality and fidelity figures as JSON to this file");
   sub->callback([&ctx, a] {
     run_guarded(ctx, [&] {
@@ -96,9 +98,13 @@ void register_make_generic_command(CLI::App& app, CliContext& ctx) {
       std::error_code ec;
       std::filesystem::create_directories(out_dir, ec);
       if (!std::filesystem::is_directory(out_dir)) throw IoError("cannot create output folder " + out_dir.string());
+      // Annotated before anything is written, so a failure leaves no mesh without annotations.
+      const generic::Annotations annotations = generic::annotate_generic_head(control.mesh, control.mirror, ict);
       io::write_mesh(generic::control_mesh_asset(control), out_dir / "control_mesh.ply");
+      generic::save_annotations(annotations, out_dir / generic::kAnnotationsFile);
       say(ctx, diagnostics_text(control));
-      say(ctx, "wrote " + (out_dir / "control_mesh.ply").string());
+      say(ctx, "wrote " + (out_dir / "control_mesh.ply").string() + " and " +
+                   (out_dir / generic::kAnnotationsFile).string());
       if (!a->json.empty()) io::write_file_atomic(a->json, diagnostics_json(control).dump(2) + "\n");
     });
   });
