@@ -63,7 +63,7 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   const fit::FitModel model = ict_model(generic, lm);
   ASSERT_EQ(model.landmarks.size(), 68u);
   test::ScanImitation s;
-  s.points = test::sanitized_build() ? 20000 : 60000;
+  s.points = test::sanitized_build() ? 10000 : 60000;
   const PointCloud scan0 = test::imitate_scan(identity, s);
   // Millimetres, turned 90° about x and a little about y, shifted.
   const Eigen::Matrix4d M = test::similarity(

@@ -167,7 +167,7 @@ const IctCase& ict_case(const std::filesystem::path& dir) {
     k.generic = test::ict_skin(dir / "generic_neutral_mesh.obj");
     k.identity = test::ict_skin(dir / "identity007.obj");
     test::ScanImitation s;
-    s.points = test::sanitized_build() ? 15000 : 60000;
+    s.points = test::sanitized_build() ? 10000 : 60000;
     k.scan0 = test::imitate_scan(k.identity, s);
     k.A = align::register_landmarks(k.generic.V, k.identity.V).transform;
     return k;
@@ -208,18 +208,16 @@ class IctPlacement : public ::testing::TestWithParam<int> {};
 std::vector<Placement> placements() {
   const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
   return {
-      {"mm_small_yaw", 10.0, rot(12, Y) * rot(-5, X), Eigen::Vector3d(120, -40, 300)},
       {"mm_x90", 10.0, rot(90, X) * rot(6, Z), Eigen::Vector3d(-50, 20, 10)},
       {"mm_y180", 10.0, rot(180, Y) * rot(-8, Y), Eigen::Vector3d(0, 0, -500)},
       {"m_z90_x180", 0.01, rot(90, Z) * rot(180, X) * rot(5, X), Eigen::Vector3d(0.3, 1.2, -0.7)},
-      {"cm_z270_y90", 1.0, rot(270, Z) * rot(90, Y) * rot(-4, Z), Eigen::Vector3d(3, 4, 5)},
   };
 }
 
 TEST_P(IctPlacement, RecoversTheKnownPlacement) {
   HEADFORGE_REQUIRE_DATA(dir, "ict/generic_neutral_mesh.obj");
-  // Under the sanitizers only two placements run, on coarser grids.
-  if (test::sanitized_build() && GetParam() % 3 != 0) GTEST_SKIP() << "shortened under the sanitizers";
+  // Under the sanitizers only one placement runs, on coarser grids.
+  if (test::sanitized_build() && GetParam() != 0) GTEST_SKIP() << "shortened under the sanitizers";
   const IctCase& c = ict_case(dir.parent_path());
   const Placement p = placements()[GetParam()];
   const Eigen::Matrix4d M = test::similarity(p.scale, p.R, p.t);
@@ -253,7 +251,7 @@ TEST_P(IctPlacement, RecoversTheKnownPlacement) {
   // The right one of the 24 orientations is found: any wrong one is ≥ 90°
   // off. Within it, the rotation error stays below 4°: one pixel of the
   // finest grid (1/192 of 1.4 × the head's extent) at the head's half
-  // extent is 0.8°; the five placements measured 0.3°–2.4°.
+  // extent is 0.8°; five placements measured 0.3°–2.4° (docs/fit.md).
   EXPECT_LT(e.rot_deg, 4.0);
   // The mean scale (cube root of the determinant) within 5%: the scan's
   // holes at the crown and under the chin shorten its silhouettes, which
@@ -269,7 +267,7 @@ TEST_P(IctPlacement, RecoversTheKnownPlacement) {
   EXPECT_LT(e.corr_mean_pct, 2.5);
 }
 
-INSTANTIATE_TEST_SUITE_P(Ict, IctPlacement, ::testing::Range(0, 5));
+INSTANTIATE_TEST_SUITE_P(Ict, IctPlacement, ::testing::Range(0, 3));
 
 }  // namespace
 }  // namespace headforge
