@@ -57,6 +57,17 @@ void register_warp_command(CLI::App& app, CliContext& ctx);
 void register_distance_command(CLI::App& app, CliContext& ctx);
 void register_registration_study_command(CLI::App& app, CliContext& ctx);
 void register_fit_command(CLI::App& app, CliContext& ctx);
+
+/// One scan fit as `headforge fit` runs it (also used by `headforge demo`).
+struct FitRunArgs {
+  std::string scan, output, generic, up, forward, json;
+  int levels = 3;
+  bool clip_back = false;
+  bool no_local = false;
+};
+/// Fits the generic head to args.scan and writes the outputs into
+/// args.output; throws the library's exceptions (call inside run_guarded).
+void run_fit_to_folder(CliContext& ctx, const FitRunArgs& args);
 void register_make_generic_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli

@@ -19,12 +19,6 @@ namespace headforge::cli {
 
 namespace {
 
-struct FitArgs {
-  std::string scan, output, generic, up, forward, json;
-  int levels = 3;
-  bool clip_back = false;
-  bool no_local = false;
-};
 
 // "+x", "-y", "z", or "x,y,z"; an empty optional when the text is neither.
 std::optional<Eigen::Vector3d> parse_direction(const std::string& text) {
@@ -63,9 +57,87 @@ nlohmann::json stage_json(const fit::StageMetrics& s) {
 
 }  // namespace
 
+void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
+  fit::FitOptions o;
+  if (!a.up.empty()) o.initial.up = parse_direction(a.up);
+  if (!a.forward.empty()) o.initial.forward = parse_direction(a.forward);
+  o.levels = a.levels;
+  o.local_fitting = !a.no_local;
+  o.reporter = ctx.reporter.get();
+  const PointCloud scan = io::read_point_cloud(a.scan);
+  const std::string name = io::display_name(a.scan);
+  if (scan.size() == 0) throw InvalidInput(name + " has no points");
+  if (!scan.P.allFinite()) throw InvalidInput(name + " has non-finite point coordinates");
+  const generic::GenericHead head =
+      a.generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a.generic);
+  fit::GenericModelOptions mo;
+  mo.clip_back_of_head = a.clip_back;
+  const fit::FitModel model = fit::fit_model_from(head, mo);
+  fit::FitResult r;
+  try {
+    r = fit::fit_scan(model, scan, o);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(name + ": " + e.what());
+  }
+  if (r.initial.xor_score > 0.3) {
+    std::ostringstream e;
+    e << name << " does not look like a head: its silhouettes differ from the generic head's by "
+      << 100.0 * r.initial.xor_score << "% after the initial alignment";
+    throw InvalidInput(e.str());
+  }
+  // Everything is computed; now the files.
+  const std::filesystem::path dir(a.output);
+  std::filesystem::create_directories(dir);
+  io::write_mesh(r.control, dir / "control.ply");
+  for (int l = 1; l <= r.hierarchy.hierarchy.levels(); ++l)
+    io::write_mesh(subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, l),
+                   dir / ("level" + std::to_string(l) + ".ply"));
+  if (r.hierarchy.hierarchy.levels() > 0) subdiv::write_hierarchy(r.hierarchy.hierarchy, dir / "hierarchy.hfh");
+  nlohmann::json lm = nlohmann::json::object();
+  for (const auto& [lname, p] : r.landmarks) lm[lname] = {p.x(), p.y(), p.z()};
+  io::write_file_atomic(dir / "landmarks.json", nlohmann::json{{"landmarks", lm}}.dump(2) + "\n");
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& s : r.stages) stages[s.name] = stage_json(s);
+  const Eigen::Vector3d up = r.initial.rotation * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d fwd = r.initial.rotation * Eigen::Vector3d::UnitZ();
+  nlohmann::json m = {{"scan", a.scan},
+                      {"points", r.points},
+                      {"points_measured", r.metric_points},
+                      {"diagonal", r.diagonal},
+                      {"stages", stages},
+                      {"orientation",
+                       {{"index", r.initial.orientation_index},
+                        {"up", {up.x(), up.y(), up.z()}},
+                        {"forward", {fwd.x(), fwd.y(), fwd.z()}},
+                        {"xor_score", r.initial.xor_score}}},
+                      {"levels", r.hierarchy.hierarchy.levels()},
+                      {"seconds", r.seconds},
+                      {"warnings", r.warnings}};
+  // The generic → scan map of the initial alignment, 3×4 row-major.
+  nlohmann::json T = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int j = 0; j < 4; ++j) row.push_back(r.initial.transform(i, j));
+    T.push_back(row);
+  }
+  m["generic_to_scan"] = T;
+  const std::string metrics = m.dump(2) + "\n";
+  io::write_file_atomic(dir / "metrics.json", metrics);
+  if (!a.json.empty()) io::write_file_atomic(a.json, metrics);
+  const TriMesh surface = r.hierarchy.hierarchy.levels() > 0
+                              ? subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, r.hierarchy.hierarchy.levels())
+                              : r.control;
+  viz::write_png(fit::fit_preview(surface, scan, r), dir / "preview.png");
+  for (const std::string& w : r.warnings) report_message(ctx.reporter.get(), w, true);
+  say(ctx, "fitted " + name + " (" + std::to_string(r.points) + " points) in " + std::to_string(r.seconds) + " s");
+  say(ctx, fit::format_stage_table(r));
+  say(ctx, "wrote " + (dir / "control.ply").string() + ", levels, landmarks.json, metrics.json, preview.png");
+}
+
+
 void register_fit_command(CLI::App& app, CliContext& ctx) {
   auto* sub = app.add_subcommand("fit", "Fit the generic head to a scan (point cloud or mesh), fully automatically");
-  auto a = std::make_shared<FitArgs>();
+  auto a = std::make_shared<FitRunArgs>();
   sub->add_option("SCAN", a->scan, "Scan: point cloud (.ply .xyz .pts .txt) or mesh (.ply .obj .off; its vertices)")
       ->required();
   sub->add_option("-o,--output", a->output, "Output folder")->required();
@@ -81,82 +153,7 @@ void register_fit_command(CLI::App& app, CliContext& ctx) {
   sub->add_flag("--no-local", a->no_local, "Skip the local feature alignment");
   sub->add_option("--json", a->json, "Also write metrics.json's content to this file");
   sub->callback([&ctx, a] {
-    run_guarded(ctx, [&] {
-      fit::FitOptions o;
-      if (!a->up.empty()) o.initial.up = parse_direction(a->up);
-      if (!a->forward.empty()) o.initial.forward = parse_direction(a->forward);
-      o.levels = a->levels;
-      o.local_fitting = !a->no_local;
-      o.reporter = ctx.reporter.get();
-      const PointCloud scan = io::read_point_cloud(a->scan);
-      const std::string name = io::display_name(a->scan);
-      if (scan.size() == 0) throw InvalidInput(name + " has no points");
-      if (!scan.P.allFinite()) throw InvalidInput(name + " has non-finite point coordinates");
-      const generic::GenericHead head =
-          a->generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a->generic);
-      fit::GenericModelOptions mo;
-      mo.clip_back_of_head = a->clip_back;
-      const fit::FitModel model = fit::fit_model_from(head, mo);
-      fit::FitResult r;
-      try {
-        r = fit::fit_scan(model, scan, o);
-      } catch (const InvalidInput& e) {
-        throw InvalidInput(name + ": " + e.what());
-      }
-      if (r.initial.xor_score > 0.3) {
-        std::ostringstream e;
-        e << name << " does not look like a head: its silhouettes differ from the generic head's by "
-          << 100.0 * r.initial.xor_score << "% after the initial alignment";
-        throw InvalidInput(e.str());
-      }
-      // Everything is computed; now the files.
-      const std::filesystem::path dir(a->output);
-      std::filesystem::create_directories(dir);
-      io::write_mesh(r.control, dir / "control.ply");
-      for (int l = 1; l <= r.hierarchy.hierarchy.levels(); ++l)
-        io::write_mesh(subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, l),
-                       dir / ("level" + std::to_string(l) + ".ply"));
-      if (r.hierarchy.hierarchy.levels() > 0) subdiv::write_hierarchy(r.hierarchy.hierarchy, dir / "hierarchy.hfh");
-      nlohmann::json lm = nlohmann::json::object();
-      for (const auto& [lname, p] : r.landmarks) lm[lname] = {p.x(), p.y(), p.z()};
-      io::write_file_atomic(dir / "landmarks.json", nlohmann::json{{"landmarks", lm}}.dump(2) + "\n");
-      nlohmann::json stages = nlohmann::json::object();
-      for (const auto& s : r.stages) stages[s.name] = stage_json(s);
-      const Eigen::Vector3d up = r.initial.rotation * Eigen::Vector3d::UnitY();
-      const Eigen::Vector3d fwd = r.initial.rotation * Eigen::Vector3d::UnitZ();
-      nlohmann::json m = {{"scan", a->scan},
-                          {"points", r.points},
-                          {"points_measured", r.metric_points},
-                          {"diagonal", r.diagonal},
-                          {"stages", stages},
-                          {"orientation",
-                           {{"index", r.initial.orientation_index},
-                            {"up", {up.x(), up.y(), up.z()}},
-                            {"forward", {fwd.x(), fwd.y(), fwd.z()}},
-                            {"xor_score", r.initial.xor_score}}},
-                          {"levels", r.hierarchy.hierarchy.levels()},
-                          {"seconds", r.seconds},
-                          {"warnings", r.warnings}};
-      // The generic → scan map of the initial alignment, 3×4 row-major.
-      nlohmann::json T = nlohmann::json::array();
-      for (int i = 0; i < 3; ++i) {
-        nlohmann::json row = nlohmann::json::array();
-        for (int j = 0; j < 4; ++j) row.push_back(r.initial.transform(i, j));
-        T.push_back(row);
-      }
-      m["generic_to_scan"] = T;
-      const std::string metrics = m.dump(2) + "\n";
-      io::write_file_atomic(dir / "metrics.json", metrics);
-      if (!a->json.empty()) io::write_file_atomic(a->json, metrics);
-      const TriMesh surface = r.hierarchy.hierarchy.levels() > 0
-                                  ? subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, r.hierarchy.hierarchy.levels())
-                                  : r.control;
-      viz::write_png(fit::fit_preview(surface, scan, r), dir / "preview.png");
-      for (const std::string& w : r.warnings) report_message(ctx.reporter.get(), w, true);
-      say(ctx, "fitted " + name + " (" + std::to_string(r.points) + " points) in " + std::to_string(r.seconds) + " s");
-      say(ctx, fit::format_stage_table(r));
-      say(ctx, "wrote " + (dir / "control.ply").string() + ", levels, landmarks.json, metrics.json, preview.png");
-    });
+    run_guarded(ctx, [&] { run_fit_to_folder(ctx, *a); });
   });
 }
 
