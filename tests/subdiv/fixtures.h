@@ -228,6 +228,21 @@ inline bool triangles_intersect(const std::array<Eigen::Vector3d, 3>& A, const s
 }
 
 /// Number of pairs of triangles that share no vertex and intersect.
+/// Child faces of level i+1 (face 4f+k is a child of face f) whose normal
+/// points against their parent's: 0 means subdivision step i flipped nothing.
+inline int count_flipped_children(const subdiv::ButterflySubdivider& s, int i, const RowMatX3d& coarse_V,
+                                  const RowMatX3d& fine_V) {
+  TriMesh coarse{}, fine{};
+  coarse.V = coarse_V;
+  coarse.F = s.faces(i);
+  fine.V = fine_V;
+  fine.F = s.faces(i + 1);
+  const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
+  int flips = 0;
+  for (int f = 0; f < fine.num_faces(); ++f) flips += nf.row(f).dot(nc.row(f / 4)) <= 0.0;
+  return flips;
+}
+
 inline int count_self_intersections(const TriMesh& m) {
   const int nf = m.num_faces();
   Aabb box = bounding_box(m.V);

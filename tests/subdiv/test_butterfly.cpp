@@ -15,6 +15,7 @@ namespace headforge::subdiv {
 namespace {
 
 using test::count_self_intersections;
+using test::count_flipped_children;
 
 double cubic(double x, double y) {
   return 0.7 - y + x * x + 0.3 * x * x * x - 0.2 * x * x * y + 0.5 * x * y * y + 0.1 * y * y * y - 0.4 * x * y;
@@ -189,16 +190,11 @@ TEST(Butterfly, IrregularMeshHasNoFlipsOrSelfIntersectionsUpToLevel4) {
   for (int i = 0; i < 4; ++i) {
     RowMatX3d next;
     s.step(i, V, next);
-    TriMesh coarse{}, fine{};
-    coarse.V = V;
-    coarse.F = s.faces(i);
-    fine.V = next;
-    fine.F = s.faces(i + 1);
-    const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
-    int flips = 0;
-    for (int f = 0; f < fine.num_faces(); ++f) flips += nf.row(f).dot(nc.row(f / 4)) <= 0.0;
-    EXPECT_EQ(flips, 0) << "level " << i + 1;
+    EXPECT_EQ(count_flipped_children(s, i, V, next), 0) << "level " << i + 1;
     if (i < 3) {
+      TriMesh fine{};
+      fine.V = next;
+      fine.F = s.faces(i + 1);
       EXPECT_EQ(count_self_intersections(fine), 0) << "level " << i + 1;  // level 4 below (slow)
     }
     V = next;
@@ -393,15 +389,10 @@ TEST(Butterfly, GenericHeadRefinesWithoutFlipsOrSelfIntersections) {
   for (int i = 0; i < levels; ++i) {
     RowMatX3d next;
     s.step(i, V, next);
-    TriMesh coarse{}, fine{};
-    coarse.V = V;
-    coarse.F = s.faces(i);
+    EXPECT_EQ(count_flipped_children(s, i, V, next), 0) << "level " << i + 1;
+    TriMesh fine{};
     fine.V = next;
     fine.F = s.faces(i + 1);
-    const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
-    int flips = 0;
-    for (int f = 0; f < fine.num_faces(); ++f) flips += nf.row(f).dot(nc.row(f / 4)) <= 0.0;
-    EXPECT_EQ(flips, 0) << "level " << i + 1;
     EXPECT_EQ(count_self_intersections(fine), 0) << "level " << i + 1;
     V = next;
   }
