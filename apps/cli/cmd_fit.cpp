@@ -79,12 +79,6 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
   } catch (const InvalidInput& e) {
     throw InvalidInput(name + ": " + e.what());
   }
-  if (r.initial.xor_score > 0.3) {
-    std::ostringstream e;
-    e << name << " does not look like a head: its silhouettes differ from the generic head's by "
-      << 100.0 * r.initial.xor_score << "% after the initial alignment";
-    throw InvalidInput(e.str());
-  }
   // Everything is computed; now the files.
   const std::filesystem::path dir(a.output);
   std::filesystem::create_directories(dir);

@@ -60,6 +60,13 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o1.clip_planes = model.clip_planes;
   if (!o1.reporter) o1.reporter = options.reporter;
   result.initial = align_silhouettes(model.control, scan, o1);
+  if (options.max_silhouette_mismatch > 0.0 && result.initial.xor_score > options.max_silhouette_mismatch) {
+    std::ostringstream e;
+    e << "the scan does not look like a head: its silhouettes differ from the generic head's by "
+      << 100.0 * result.initial.xor_score << "% after the initial alignment (at most "
+      << 100.0 * options.max_silhouette_mismatch << "% accepted)";
+    throw InvalidInput(e.str());
+  }
   TriMesh current = model.control;
   current.N.resize(0, 3);
   current.V = (model.control.V * result.initial.transform.topLeftCorner<3, 3>().transpose()).rowwise() +

@@ -55,6 +55,12 @@ struct FitOptions {
   LocalAlignOptions local;
   GlobalFitOptions global;
   bool local_fitting = true;
+  /// A scan whose silhouettes still differ from the generic head's by more
+  /// than this (XOR score of stage 1) is refused as not a head
+  /// (InvalidInput) before the later stages run; 0 disables the test.
+  /// Measured scores: heads 0.04–0.09 (CGAL mannequin 0.040, Lee
+  /// Perry-Smith bust 0.055, CGAL head.off 0.087), the CGAL bunny 0.238.
+  double max_silhouette_mismatch = 0.18;
   /// Hierarchy levels (seed 000 §5; 0 skips the hierarchy).
   int levels = 3;
   /// Detail search: half-length along the normal as a fraction of the

@@ -1,4 +1,5 @@
 #include "headforge/fit/initial_alignment.h"
+#include "headforge/fit/neck_detection.h"
 
 #include <nlopt.h>
 
@@ -156,7 +157,15 @@ void match_boxes(Candidate& c, const Aabb& gbox, const Aabb& sbox) {
 
 void initialise_candidate(Candidate& c, const TriMesh& generic, const PreparedScan& scan,
                           const SilhouetteAlignOptions& o) {
-  Aabb sbox = kept_box(scan.points, o.scan_clip_planes);
+  // A bust (head with shoulders): the first box match uses the part above
+  // the neck found along this candidate's up direction.
+  std::vector<ClipPlane> first_planes = o.scan_clip_planes;
+  if (o.detect_neck) {
+    const Eigen::Vector3d up = c.Rk * o.generic_up.normalized();
+    if (const auto neck = find_neck_level(scan.points, up)) first_planes.push_back(ClipPlane(up.x(), up.y(), up.z(), -neck->height));
+  }
+  Aabb sbox = kept_box(scan.points, first_planes);
+  if (sbox.empty()) sbox = kept_box(scan.points, o.scan_clip_planes);
   if (sbox.empty()) sbox = scan.frame_box;
   match_boxes(c, bounding_box(generic.V), sbox);
   if (o.clip_planes.empty()) return;

@@ -98,6 +98,11 @@ struct SilhouetteAlignOptions {
   std::vector<ClipPlane> clip_planes;
   /// Clipping planes fixed in the scan frame (e.g. from command-line flags).
   std::vector<ClipPlane> scan_clip_planes;
+  /// Busts: initialise each candidate's boxes from the part of the scan
+  /// above the neck found along its up direction (fit/neck_detection.h), so
+  /// that shoulders do not inflate the generic head. Head-only scans are
+  /// unaffected (no neck with shoulders below is found).
+  bool detect_neck = true;
   /// Search the 24 axis-aligned orientations (ignored when up and forward
   /// are both given). When false, R_k is the identity (or from up/forward).
   bool auto_orientation = true;
