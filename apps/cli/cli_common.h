@@ -57,6 +57,7 @@ void register_warp_command(CLI::App& app, CliContext& ctx);
 void register_distance_command(CLI::App& app, CliContext& ctx);
 void register_registration_study_command(CLI::App& app, CliContext& ctx);
 void register_fit_command(CLI::App& app, CliContext& ctx);
+void register_render_command(CLI::App& app, CliContext& ctx);
 
 /// One scan fit as `headforge fit` runs it (also used by `headforge demo`).
 struct FitRunArgs {

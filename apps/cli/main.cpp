@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   register_distance_command(app, ctx);
   register_registration_study_command(app, ctx);
   register_fit_command(app, ctx);
+  register_render_command(app, ctx);
   register_make_generic_command(app, ctx);
 
   try {

@@ -1,5 +1,7 @@
 #include "headforge/fit/generic_model.h"
 
+#include <algorithm>
+
 #include "headforge/core/errors.h"
 
 namespace headforge::fit {
@@ -28,7 +30,10 @@ FitModel fit_model_from(const generic::GenericHead& head, const GenericModelOpti
     }
     m.boxes.push_back(fb);
   }
-  for (const generic::BindingEdge& e : a.binding_edges) m.binding_edges.push_back({e.a, e.b});
+  for (const generic::BindingEdge& e : a.binding_edges)
+    if (std::find(options.binding_groups.begin(), options.binding_groups.end(), e.group) !=
+        options.binding_groups.end())
+      m.binding_edges.push_back({e.a, e.b});
   m.constrained_vertices = a.constrained_vertices;
   for (const generic::Landmark& l : a.landmarks) m.landmarks.push_back({l.name, l.point.face, l.point.bary});
   return m;

@@ -1,6 +1,9 @@
 #pragma once
 // The generic head asset (generic/generic_head.h) as the plain-data model
 // the scan fit uses (fit/fit_scan.h).
+#include <string>
+#include <vector>
+
 #include "headforge/fit/fit_scan.h"
 #include "headforge/generic/generic_head.h"
 
@@ -13,11 +16,18 @@ struct GenericModelOptions {
   bool clip_back_of_head = false;
   /// Use the neck plane.
   bool clip_neck = true;
+  /// Annotation groups whose binding edges the global fit uses: the
+  /// thesis's (lips, behind the ears) and the nostrils. The "under_chin"
+  /// group is left out: binding pulls edges towards zero length, which on
+  /// scans with data under the chin (busts such as the Lee Perry-Smith scan)
+  /// gathers the jaw line into a point; the shape-preserving smoothness term
+  /// already keeps that region where there is no data.
+  std::vector<std::string> binding_groups = {"lips", "behind_ear_left", "behind_ear_right", "nostrils"};
 };
 
 /// Control mesh, clipping planes (by name: "neck", "back_of_head"), feature
 /// boxes (their landmarks by the landmarks' nearest vertices), binding
-/// edges, constrained vertices and every landmark. Throws InvalidInput when
+/// edges of the chosen groups, constrained vertices and every landmark. Throws InvalidInput when
 /// a box names an unknown landmark.
 FitModel fit_model_from(const generic::GenericHead& head, const GenericModelOptions& options = {});
 

@@ -1,0 +1,71 @@
+// The generic head as the fit's model: which binding edges it uses, and why
+// the under-chin group is left out (a bust with data under the chin).
+#include <gtest/gtest.h>
+
+#include "headforge/fit/fit_scan.h"
+#include "headforge/fit/generic_model.h"
+#include "headforge/generic/generic_head.h"
+#include "headforge/io/mesh_io.h"
+#include "helpers.h"
+
+namespace headforge::fit {
+namespace {
+
+std::vector<std::array<int, 2>> group_edges(const generic::GenericHead& head, const std::string& group) {
+  std::vector<std::array<int, 2>> out;
+  for (const auto& e : head.annotations.binding_edges)
+    if (e.group == group) out.push_back({e.a, e.b});
+  return out;
+}
+
+TEST(GenericModel, BindingEdgesOfTheChosenGroupsOnly) {
+  const generic::GenericHead head = generic::load_generic_head();
+  const FitModel all = fit_model_from(head, [] {
+    GenericModelOptions o;
+    o.binding_groups = {"lips", "behind_ear_left", "behind_ear_right", "nostrils", "under_chin"};
+    return o;
+  }());
+  EXPECT_EQ(all.binding_edges.size(), head.annotations.binding_edges.size());
+  const FitModel dflt = fit_model_from(head);
+  EXPECT_EQ(dflt.binding_edges.size(), head.annotations.binding_edges.size() - group_edges(head, "under_chin").size());
+  GenericModelOptions none;
+  none.binding_groups.clear();
+  EXPECT_TRUE(fit_model_from(head, none).binding_edges.empty());
+}
+
+// Mean length of the under-chin edges after the fit over their length after
+// the initial alignment (the affine start shape).
+double under_chin_shrink(const generic::GenericHead& head, const FitResult& r) {
+  const auto edges = group_edges(head, "under_chin");
+  TriMesh start = head.control;
+  start.V = (head.control.V * r.initial.transform.topLeftCorner<3, 3>().transpose()).rowwise() +
+            r.initial.transform.topRightCorner<3, 1>().transpose();
+  double before = 0.0, after = 0.0;
+  for (const auto& e : edges) {
+    before += (start.V.row(e[0]) - start.V.row(e[1])).norm();
+    after += (r.control.V.row(e[0]) - r.control.V.row(e[1])).norm();
+  }
+  return after / before;
+}
+
+TEST(GenericModel, JawLineKeepsItsShapeOnABust) {
+  HEADFORGE_REQUIRE_DATA(path, "scans/lee_perry_smith/LeePerrySmith.obj");
+  const PointCloud scan = io::read_point_cloud(path);
+  const generic::GenericHead head = generic::load_generic_head();
+  FitOptions o;
+  o.levels = 0;
+  const FitResult r = fit_scan(fit_model_from(head), scan, o);
+  // Measured: 1.009 without the under-chin binding (the default), 0.058 with
+  // it (the jaw line gathers into a point). At least 0.8 leaves room for a
+  // chin that really is smaller than the generic's; below 0.5 is the collapse.
+  const double kept = under_chin_shrink(head, r);
+  EXPECT_GT(kept, 0.8);
+  if (test::sanitized_build()) return;  // the comparison fit doubles the time
+  GenericModelOptions bound;
+  bound.binding_groups.push_back("under_chin");
+  const double shrunk = under_chin_shrink(head, fit_scan(fit_model_from(head, bound), scan, o));
+  EXPECT_LT(shrunk, 0.5);
+}
+
+}  // namespace
+}  // namespace headforge::fit
