@@ -64,7 +64,15 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
   o.levels = a.levels;
   o.local_fitting = !a.no_local;
   o.reporter = ctx.reporter.get();
-  const PointCloud scan = io::read_point_cloud(a.scan);
+  io::ReadOptions ro;
+  ro.read_materials = false;
+  const io::Geometry geometry = io::read_geometry(a.scan, ro);
+  PointCloud scan;
+  scan.P = geometry.mesh.V;
+  if (geometry.mesh.N.rows() == scan.P.rows()) scan.N = geometry.mesh.N;
+  if (geometry.mesh.has_colors()) scan.C = geometry.mesh.C;
+  // A mesh scan's triangles give the details (its points stay the data).
+  o.scan_faces = geometry.mesh.F;
   const std::string name = io::display_name(a.scan);
   if (scan.size() == 0) throw InvalidInput(name + " has no points");
   if (!scan.P.allFinite()) throw InvalidInput(name + " has non-finite point coordinates");

@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <iomanip>
+#include <memory>
 #include <sstream>
 
 #include "headforge/core/errors.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/core/point_index.h"
+#include "headforge/subdiv/surface_target.h"
 #include "headforge/viz/colormap.h"
 #include "headforge/viz/render.h"
 
@@ -59,6 +61,9 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   SilhouetteAlignOptions o1 = options.initial;
   o1.clip_planes = model.clip_planes;
   if (!o1.reporter) o1.reporter = options.reporter;
+  if (options.scan_faces.rows() > 0 &&
+      (options.scan_faces.minCoeff() < 0 || options.scan_faces.maxCoeff() >= scan.size()))
+    throw InvalidInput("the scan's triangles refer to points that do not exist");
   result.initial = align_silhouettes(model.control, scan, o1);
   if (options.max_silhouette_mismatch > 0.0 && result.initial.xor_score > options.max_silhouette_mismatch) {
     std::ostringstream e;
@@ -117,28 +122,44 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   // ---- stage 4: the displaced hierarchy ----
   if (options.levels > 0) {
     t = Clock::now();
-    PointCloud target_cloud;
-    target_cloud.P = kept;
-    // Median spacing of the scan points (from a few thousand of them).
-    const PointIndex index(kept);
-    const RowMatX3d probes = even_subsample(kept, 4000);
-    const KnnResult knn = index.knn(probes, 2);
-    std::vector<double> spacing;
-    for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
-      if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
-    double median = diag * 1e-3;
-    if (!spacing.empty()) {
-      std::nth_element(spacing.begin(), spacing.begin() + spacing.size() / 2, spacing.end());
-      median = std::max(spacing[spacing.size() / 2], 1e-9 * diag);
+    std::unique_ptr<subdiv::DetailTarget> target;
+    if (options.scan_faces.rows() > 0) {
+      // The scan's own triangles: details from the surface itself.
+      TriMesh surface;
+      surface.V = scan.P;
+      surface.F = options.scan_faces;
+      subdiv::SurfaceTarget::Options so;
+      so.max_distance = options.detail_max_distance * diag;
+      target = std::make_unique<subdiv::SurfaceTarget>(surface, so);
+    } else {
+      PointCloud target_cloud;
+      target_cloud.P = kept;
+      // Median spacing of the scan points (from a few thousand of them).
+      const PointIndex index(kept);
+      const RowMatX3d probes = even_subsample(kept, 4000);
+      const KnnResult knn = index.knn(probes, 2);
+      std::vector<double> spacing;
+      for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
+        if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
+      double median = diag * 1e-3;
+      if (!spacing.empty()) {
+        std::nth_element(spacing.begin(), spacing.begin() + spacing.size() / 2, spacing.end());
+        median = std::max(spacing[spacing.size() / 2], 1e-9 * diag);
+      }
+      subdiv::PointCloudTarget::Options to;
+      to.max_distance = options.detail_max_distance * diag;
+      to.radius = options.detail_radius_spacings * median;
+      target = std::make_unique<subdiv::PointCloudTarget>(target_cloud, to);
     }
-    subdiv::PointCloudTarget::Options to;
-    to.max_distance = options.detail_max_distance * diag;
-    to.radius = options.detail_radius_spacings * median;
-    const subdiv::PointCloudTarget target(target_cloud, to);
     subdiv::HierarchyOptions ho;
     ho.levels = options.levels;
+    // Control vertices are displaced onto the data too (seed 000 §5):
+    // otherwise they stay at the global fit's residual distance while every
+    // newer vertex lands on the surface, and the finest level shows a pit or
+    // bump at each of them.
+    ho.level0_details = options.control_details;
     ho.reporter = options.reporter;
-    result.hierarchy = subdiv::build_hierarchy(current, target, ho);
+    result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
     result.stages.push_back(measure("subdivision", finest, metric, diag, seconds_since(t)));
   }

@@ -63,10 +63,19 @@ struct FitOptions {
   double max_silhouette_mismatch = 0.18;
   /// Hierarchy levels (seed 000 §5; 0 skips the hierarchy).
   int levels = 3;
+  /// The control vertices carry a detail too (seed 000 displaces every
+  /// vertex of a level to the data).
+  bool control_details = true;
   /// Detail search: half-length along the normal as a fraction of the
   /// diagonal, cylinder radius as a multiple of the median point spacing.
   double detail_max_distance = 0.02;
   double detail_radius_spacings = 1.5;
+  /// Triangles over the scan's points when the scan is a mesh (e.g. read
+  /// with io::read_geometry): the hierarchy's details then come from the
+  /// surface itself (subdiv/surface_target.h: ray along each normal line)
+  /// instead of being estimated from the points near the line. Empty for a
+  /// point cloud.
+  RowMatX3i scan_faces;
   /// Points used for the stage table.
   int metric_points = 100000;
   Reporter* reporter = nullptr;

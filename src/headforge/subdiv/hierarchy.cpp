@@ -240,6 +240,45 @@ std::vector<RowMatX3d> HierarchyEvaluator::evaluate(const RowMatX3d& V0, const E
 
 // ---------------------------------------------------------------- build
 
+namespace {
+
+// The new vertices of level i+1 that share a face with edge e's new vertex
+// come from the other edges of e's (one or two) faces at level i.
+int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double ratio, Eigen::VectorXd& d,
+                         std::vector<char>& ok) {
+  const int ne = t.num_edges();
+  std::vector<std::array<int, 4>> nb(static_cast<size_t>(ne));
+  std::vector<int> count(static_cast<size_t>(ne), 0);
+  for (int f = 0; f < t.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int e = t.halfedge_edge[3 * f + k];
+      for (int j = 1; j < 3; ++j)
+        if (count[e] < 4) nb[e][count[e]++] = t.halfedge_edge[3 * f + (k + j) % 3];
+    }
+  const Eigen::VectorXd measured = d;
+  const std::vector<char> was_ok = ok;
+  int replaced = 0;
+  std::array<double, 4> v{};
+  for (int e = 0; e < ne; ++e) {
+    if (!was_ok[e]) continue;
+    int m = 0;
+    for (int j = 0; j < count[e]; ++j)
+      if (was_ok[nb[e][j]]) v[m++] = measured(nb[e][j]);
+    if (m < 3) continue;
+    for (int a = 1; a < m; ++a)  // insertion sort of at most 4 values
+      for (int b = a; b > 0 && v[b - 1] > v[b]; --b) std::swap(v[b - 1], v[b]);
+    const double median = m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+    const double len = (Vi.row(t.edges[e][0]) - Vi.row(t.edges[e][1])).norm();
+    if (std::abs(measured(e) - median) > ratio * len) {
+      d(e) = median;
+      ++replaced;
+    }
+  }
+  return replaced;
+}
+
+}  // namespace
+
 HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh& control, const DetailTarget& target,
                                      const HierarchyOptions& options) {
   if (options.levels < 0 || options.levels > ev.levels())
@@ -249,6 +288,10 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
   if (control.num_vertices() != t0.num_vertices || control.F.rows() != t0.F.rows() || control.F != t0.F)
     throw InvalidInput("hierarchy: the control mesh does not have the prepared topology");
   validate_mesh(control, "control mesh");
+  if (!(options.max_detail_edge_ratio >= 0.0) || !std::isfinite(options.max_detail_edge_ratio))
+    throw InvalidInput("hierarchy: max_detail_edge_ratio must be a finite number ≥ 0");
+  if (!(options.detail_spike_ratio >= 0.0) || !std::isfinite(options.detail_spike_ratio))
+    throw InvalidInput("hierarchy: detail_spike_ratio must be a finite number ≥ 0");
 
   HierarchyBuildResult res;
   Hierarchy& h = res.hierarchy;
@@ -303,6 +346,23 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
 #pragma omp parallel for schedule(dynamic, 256)
     for (int r = 0; r < ne; ++r)
       ok[r] = measure(W.data() + 3 * static_cast<size_t>(nv + r), N.data() + 3 * static_cast<size_t>(r), d(r));
+    if (options.max_detail_edge_ratio > 0.0) {
+      const auto& edges = ev.subdivider().topology(i).edges;
+      const RowMatX3d& Vi = res.levels.back();
+      int rejected = 0;
+      for (int r = 0; r < ne; ++r) {
+        if (!ok[r]) continue;
+        const double len = (Vi.row(edges[r][0]) - Vi.row(edges[r][1])).norm();
+        if (std::abs(d(r)) > options.max_detail_edge_ratio * len) {
+          d(r) = 0.0;
+          ok[r] = 0;
+          ++rejected;
+        }
+      }
+      res.stats[i + 1].rejected = rejected;
+    }
+    if (options.detail_spike_ratio > 0.0) res.stats[i + 1].despiked = remove_detail_spikes(
+        ev.subdivider().topology(i), res.levels.back(), options.detail_spike_ratio, d, ok);
     RowMatX3d next = W;
 #pragma omp parallel for schedule(static) if (ne > 20000)
     for (int r = 0; r < ne; ++r)

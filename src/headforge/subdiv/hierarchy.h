@@ -149,6 +149,20 @@ struct HierarchyOptions {
   int levels = 3;                                ///< number of refinement levels L (≥ 0)
   ButterflyOptions scheme;                       ///< tension and creases
   bool level0_details = false;                   ///< also displace the control vertices (seed 000)
+  /// A new vertex's detail is rejected (set to 0, as where there is no data)
+  /// when |d| exceeds this multiple of the length of the edge it splits.
+  /// A normal offset longer than the local edge folds the surface: normal
+  /// lines from a smooth level that does not yet follow a deep concavity
+  /// (eye sockets, the gap between open lips, nostrils, ear folds) reach far
+  /// surfaces, and neighbouring vertices land on different ones. Offsets of
+  /// that size belong to coarser levels. 0 disables the test.
+  double max_detail_edge_ratio = 0.5;
+  /// A detail that differs from the median detail of its neighbours on the
+  /// same level (the new vertices of the other edges of its two parent
+  /// faces) by more than this multiple of its split edge's length is
+  /// replaced by that median: a lone spike is a normal line that reached a
+  /// different surface than its neighbours'. 0 disables the filter.
+  double detail_spike_ratio = 0.25;
   Reporter* reporter = nullptr;                  ///< progress per level, or null
 };
 
@@ -156,6 +170,8 @@ struct HierarchyOptions {
 struct LevelDetailStats {
   int vertices = 0;      ///< vertices that received a detail on this level
   int measured = 0;      ///< of which the target gave an offset
+  int rejected = 0;      ///< offsets longer than max_detail_edge_ratio × the split edge (set to 0)
+  int despiked = 0;      ///< details replaced by their neighbours' median (detail_spike_ratio)
   double mean_abs = 0.0; ///< mean |d| over the measured ones
   double max_abs = 0.0;  ///< max |d|
 };
