@@ -7,3 +7,8 @@ foreach(src ${HEADFORGE_BENCH_SOURCES})
   target_compile_options(${name} PRIVATE ${HEADFORGE_WARNINGS})
   target_link_libraries(${name} PRIVATE headforge benchmark::benchmark ${HEADFORGE_BENCH_EXTRA_LIBS})
 endforeach()
+
+# The scan-fit quality bar (scripts/bench_fit_quality.sh): a plain program.
+add_executable(fit_quality ${CMAKE_CURRENT_SOURCE_DIR}/fit_quality.cpp)
+target_compile_options(fit_quality PRIVATE ${HEADFORGE_WARNINGS})
+target_link_libraries(fit_quality PRIVATE headforge)

@@ -33,6 +33,8 @@ int main(int argc, char** argv) {
   register_registration_study_command(app, ctx);
   register_fit_command(app, ctx);
   register_make_generic_command(app, ctx);
+  register_scan_sim_command(app, ctx);
+  register_locate_command(app, ctx);
 
   try {
     app.parse(argc, argv);

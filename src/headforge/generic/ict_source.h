@@ -13,6 +13,7 @@
 //    eyes 36–47, mouth 48–67).
 // ICT is in centimetres; everything returned here is in millimetres. Axes are
 // ICT's: +Y up, +Z the direction the face looks, +X the subject's left.
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
@@ -64,5 +65,55 @@ std::vector<int> read_ict_landmarks68(const std::filesystem::path& vertex_indice
 /// left or right eye opening (on the eyeball surface), or the closure of the
 /// mouth opening (the lips meeting).
 enum class VertexOrigin : std::uint8_t { Skin = 0, LeftEyeCap = 1, RightEyeCap = 2, MouthClosure = 3 };
+
+/// ICT identity shapes identity000.obj … identity019.obj.
+inline constexpr int kIctIdentityCount = 20;
+
+/// How random_ict_head draws a person and places it.
+struct RandomIctHeadOptions {
+  /// Identity weights w_k ~ N(0, weight_sigma²), clipped to
+  /// [−weight_clip, weight_clip] (the ICT identity shapes are one standard
+  /// deviation of their principal components, so N(0, 1) is a plausible
+  /// person; clipping at 2.5σ keeps out caricatures).
+  double weight_sigma = 1.0;
+  double weight_clip = 2.5;
+  /// Number of identity shapes mixed (the first `identities`, ≤ 20).
+  int identities = kIctIdentityCount;
+  /// Placement: a yaw (rotation about +Y) uniform in ±max_yaw_deg, then a
+  /// translation uniform in the cube ±max_translation_mm per axis.
+  double max_yaw_deg = 180.0;
+  double max_translation_mm = 500.0;
+  unsigned seed = 1;
+};
+
+/// A person built from the ICT identity shapes, in millimetres, placed by
+/// `placement` (ICT frame → placed frame: p' = placement · p).
+struct RandomIctHead {
+  IctHead head;           ///< skin and eyeballs already placed; ICT vertex numbering as in IctHead
+  Eigen::Isometry3d placement = Eigen::Isometry3d::Identity();
+  std::vector<double> weights;  ///< w_k of identity k
+  double yaw_deg = 0.0;
+};
+
+/// neutral + Σ_k w_k (identity_k − neutral) from the files in `ict_dir`
+/// (generic_neutral_mesh.obj, identityNNN.obj, vertex_indices.json), with
+/// the given weights (missing weights count as 0), in millimetres, ICT axes,
+/// not placed. Throws IoError / InvalidInput (naming the file) when a file is
+/// missing or has another topology.
+IctHead ict_identity_mix(const std::filesystem::path& ict_dir, const std::vector<double>& weights);
+
+/// A random person (weights drawn as documented in RandomIctHeadOptions from
+/// options.seed) placed at a random yaw and position; deterministic for a
+/// seed. Errors as ict_identity_mix.
+RandomIctHead random_ict_head(const std::filesystem::path& ict_dir, const RandomIctHeadOptions& options = {});
+
+/// Applies a rigid placement to both parts of an ICT head.
+void place_ict_head(IctHead& head, const Eigen::Isometry3d& placement);
+
+/// Skin and eyeballs as one mesh, the surface a scanner sees: vertices
+/// 0..11247 are the skin (ICT numbering), then the eyeballs (vertex
+/// 11248 + i is eyeball vertex i, i.e. ICT vertex 21451 + i); faces: the skin
+/// faces first (same order as head.skin.F), then the eyeball faces.
+TriMesh ict_scan_surface(const IctHead& head);
 
 }  // namespace headforge::generic

@@ -2,6 +2,7 @@
 // A software rasteriser for previews: orthographic views of meshes with
 // z-buffered, headlight-shaded triangles, wireframes, points, segments and
 // labels. Renders are for people to check results by eye; they need no GPU.
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -64,6 +65,12 @@ class Renderer {
   const Image& image() const { return image_; }
   Image& image() { return image_; }
   const Camera& camera() const { return camera_; }
+  /// The depth buffer at pixel (x, y): depth along forward of the nearest
+  /// drawn surface, +inf where nothing was drawn or outside the image.
+  double depth(int x, int y) const {
+    if (x < 0 || y < 0 || x >= camera_.width || y >= camera_.height) return std::numeric_limits<double>::infinity();
+    return depth_[static_cast<size_t>(y) * camera_.width + x];
+  }
 
  private:
   bool visible(const Eigen::Vector3d& screen, double tolerance) const;

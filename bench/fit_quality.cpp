@@ -1,0 +1,408 @@
+// The quality bar of the scan fit (docs/scansim.md, "Benchmark"): random ICT
+// heads in arbitrary position and yaw, scanned by the virtual scanner
+// (`typical`, 300,000 points), fitted fully automatically (the default
+// generic head asset, 3 levels, no landmarks), and measured against the
+// truth:
+//  - correspondence error: every point of the asset's ICT correspondence
+//    read off the fit with locate (finest level) against the same ICT vertex
+//    on the true head, over the face (ICT 0..9408) and the whole skin
+//    (0..11247): mean / median / p95 / max, mm;
+//  - the 68 Multi-PIE landmarks of the asset against their ICT vertices on
+//    the true head: mean (max), mm;
+//  - scan → surface: from the fit's stage table (its own clipped points) and
+//    from every true-skin scan point to the finest level, mean / max in % of
+//    the scan's bounding-box diagonal.
+// Also the same head scanned rotated by 90° and 180° about each axis and in
+// metres, and the "Realistic scan" of the peers' baseline table
+// (../shared/peers/BASELINES.md) reproduced on identity005, in that table's
+// form beside the peers' rows.
+//
+//   scripts/bench_fit_quality.sh, or build/bin/fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants]
+//                           [--no-realistic] [--json FILE]
+//
+// Needs ../shared/data/ict (or $HEADFORGE_DATA/ict, or --ict); exits 0 with
+// a message when it is absent. A plain program (not Google Benchmark): one
+// fit takes seconds and the figures are accuracies, not only times.
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/fit/fit_scan.h"
+#include "headforge/fit/generic_model.h"
+#include "headforge/fit/locate.h"
+#include "headforge/generic/annotate.h"
+#include "headforge/generic/generic_head.h"
+#include "headforge/generic/ict_source.h"
+#include "headforge/scansim/scan_sim.h"
+
+namespace {
+
+using namespace headforge;
+
+constexpr int kFaceEnd = 9409;  // ICT face vertices 0..9408
+
+struct Stats {
+  double mean = 0, median = 0, p95 = 0, max = 0;
+  int count = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  Stats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.count = static_cast<int>(v.size());
+  s.mean = sum / static_cast<double>(v.size());
+  s.median = v[v.size() / 2];
+  s.p95 = v[std::min(v.size() - 1, static_cast<size_t>(0.95 * static_cast<double>(v.size())))];
+  s.max = v.back();
+  return s;
+}
+
+std::string fmt(double x, int prec = 2) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, x);
+  return b;
+}
+
+std::string fmt4(const Stats& s) { return fmt(s.mean) + " / " + fmt(s.median) + " / " + fmt(s.p95) + " / " + fmt(s.max, 1); }
+
+nlohmann::json stats_json(const Stats& s) {
+  return {{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"count", s.count}};
+}
+
+/// Everything measured on one fit.
+struct Measured {
+  std::string name;
+  double seconds = 0;
+  Stats skin, face, lm68, skin_covered, face_covered;
+  double surface_mean_mm = 0, surface_max_mm = 0, surface_mean_pct = 0, surface_max_pct = 0;
+  double scan_diagonal = 0;
+  std::string stage_table;
+  std::vector<fit::StageMetrics> stages;
+  bool monotone = true;
+  std::string failure;
+};
+
+struct Context {
+  fit::FitModel model;
+  std::vector<fit::GenericPoint> ict_points;  // ICT skin correspondence
+  std::vector<fit::GenericPoint> lm_points;   // 68 Multi-PIE landmarks
+  std::vector<int> lm_ict;                    // their ICT vertices
+  /// ICT vertices whose correspondence point on the generic control mesh lies
+  /// within kCoveredMm of the ICT neutral's vertex (the asset represents
+  /// them); the others (where the control mesh does not reach: the end of
+  /// the neck, the eye and mouth openings' inner rims) carry the asset's
+  /// own offset into every fit.
+  std::vector<char> covered;
+};
+
+constexpr double kCoveredMm = 2.0;
+
+/// Fits `cloud` (the scan, possibly moved by scan_from_truth: scan =
+/// M · truth coordinates) and measures it against the true head.
+Measured fit_and_measure(const Context& ctx, const std::string& name, const PointCloud& cloud,
+                         const Eigen::Affine3d& scan_from_truth, const generic::IctHead& truth,
+                         const TriMesh& truth_skin_mesh) {
+  Measured m;
+  m.name = name;
+  fit::FitResult r;
+  try {
+    r = fit::fit_scan(ctx.model, cloud, fit::FitOptions{});
+  } catch (const std::exception& e) {
+    m.failure = e.what();
+    return m;
+  }
+  m.seconds = r.seconds;
+  m.stage_table = fit::format_stage_table(r);
+  m.stages = r.stages;
+  for (size_t i = 1; i < r.stages.size(); ++i)
+    if (r.stages[i].mean > r.stages[i - 1].mean * 1.0001) m.monotone = false;
+  const Eigen::Affine3d truth_from_scan = scan_from_truth.inverse();
+  const auto on_truth = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(truth_from_scan * p); };
+  const subdiv::Hierarchy& h = r.hierarchy.hierarchy;
+  std::vector<fit::LocatedPoint> ict, lm;
+  TriMesh finest;
+  if (h.levels() > 0) {
+    ict = fit::locate(h, ctx.ict_points);
+    lm = fit::locate(h, ctx.lm_points);
+    finest = subdiv::hierarchy_level_mesh(h, h.levels());
+  } else {
+    ict = fit::locate_on_control(r.control, ctx.ict_points);
+    lm = fit::locate_on_control(r.control, ctx.lm_points);
+    finest = r.control;
+  }
+  std::vector<double> skin, face, lmerr, skin_c, face_c;
+  for (size_t i = 0; i < ict.size(); ++i) {
+    const double e = (on_truth(ict[i].position) - truth.skin.V.row(static_cast<int>(i)).transpose()).norm();
+    skin.push_back(e);
+    if (static_cast<int>(i) < kFaceEnd) face.push_back(e);
+    if (!ctx.covered[i]) continue;
+    skin_c.push_back(e);
+    if (static_cast<int>(i) < kFaceEnd) face_c.push_back(e);
+  }
+  m.skin_covered = stats(skin_c);
+  m.face_covered = stats(face_c);
+  for (size_t k = 0; k < lm.size(); ++k)
+    lmerr.push_back((on_truth(lm[k].position) - truth.skin.V.row(ctx.lm_ict[k]).transpose()).norm());
+  m.skin = stats(skin);
+  m.face = stats(face);
+  m.lm68 = stats(lmerr);
+  // Scan → surface over the true-skin points (within 2 mm of the true skin,
+  // as in the peers' table), in truth units (mm).
+  RowMatX3d P(cloud.size(), 3);
+  for (int i = 0; i < cloud.size(); ++i) P.row(i) = on_truth(cloud.P.row(i).transpose()).transpose();
+  const MeshIndex truth_index(truth_skin_mesh);
+  const ClosestPoints to_truth = truth_index.closest_points(P, 2.0);
+  RowMatX3d inl(to_truth.num_found, 3);
+  for (int i = 0, k = 0; i < cloud.size(); ++i)
+    if (to_truth.face(i) >= 0) inl.row(k++) = P.row(i);
+  TriMesh fin_mm = finest;
+  for (int i = 0; i < fin_mm.num_vertices(); ++i) fin_mm.V.row(i) = on_truth(finest.V.row(i).transpose()).transpose();
+  const MeshIndex fit_index(fin_mm);
+  const ClosestPoints to_fit = fit_index.closest_points(inl);
+  m.surface_mean_mm = to_fit.distance.size() ? to_fit.distance.mean() : 0.0;
+  m.surface_max_mm = to_fit.distance.size() ? to_fit.distance.maxCoeff() : 0.0;
+  m.scan_diagonal = bounding_box(P).diagonal();
+  m.surface_mean_pct = 100.0 * m.surface_mean_mm / m.scan_diagonal;
+  m.surface_max_pct = 100.0 * m.surface_max_mm / m.scan_diagonal;
+  return m;
+}
+
+nlohmann::json measured_json(const Measured& m) {
+  nlohmann::json stages = nlohmann::json::array();
+  for (const auto& s : m.stages)
+    stages.push_back({{"name", s.name}, {"mean_percent", s.mean_percent}, {"max_percent", s.max_percent},
+                      {"seconds", s.seconds}});
+  return {{"name", m.name},
+          {"failure", m.failure},
+          {"seconds", m.seconds},
+          {"corr_skin_mm", stats_json(m.skin)},
+          {"corr_face_mm", stats_json(m.face)},
+          {"landmarks68_mm", stats_json(m.lm68)},
+          {"corr_skin_covered_mm", stats_json(m.skin_covered)},
+          {"corr_face_covered_mm", stats_json(m.face_covered)},
+          {"surface_mean_mm", m.surface_mean_mm},
+          {"surface_max_mm", m.surface_max_mm},
+          {"surface_mean_percent", m.surface_mean_pct},
+          {"surface_max_percent", m.surface_max_pct},
+          {"stages", stages},
+          {"stages_monotone", m.monotone}};
+}
+
+void print_header() {
+  std::cout << "| run | wall time | corr. error, skin: mean / median / p95 / max | corr. error, face: mean / median / p95 "
+               "/ max | 68 landmarks: mean (max) | surface distance, mm | surface distance, % of scan diagonal | fit's "
+               "final stage, % of diagonal (mean / max) | covered vertices: skin / face mean |\n"
+               "|---|---|---|---|---|---|---|---|---|\n";
+}
+
+void print_row(const Measured& m) {
+  if (!m.failure.empty()) {
+    std::cout << "| " << m.name << " | failed: " << m.failure << " |||||||\n";
+    return;
+  }
+  const fit::StageMetrics* last = m.stages.empty() ? nullptr : &m.stages.back();
+  std::cout << "| " << m.name << " | " << fmt(m.seconds, 1) << " s | " << fmt4(m.skin) << " | " << fmt4(m.face) << " | "
+            << fmt(m.lm68.mean) << " (" << fmt(m.lm68.max) << ") | " << fmt(m.surface_mean_mm, 3) << " / "
+            << fmt(m.surface_max_mm) << " | " << fmt(m.surface_mean_pct, 4) << "% / " << fmt(m.surface_max_pct) << "% | "
+            << (last ? fmt(last->mean_percent, 4) + "% / " + fmt(last->max_percent) + "%" : "-")
+            << (m.monotone ? "" : " (a stage got worse)") << " | " << fmt(m.skin_covered.mean) << " / "
+            << fmt(m.face_covered.mean) << " |\n";
+}
+
+TriMesh skin_only(const generic::IctHead& h) { return h.skin; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::filesystem::path ict;
+  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
+    ict = std::filesystem::path(env) / "ict";
+  else
+    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  int heads = 2, points = 300000;
+  bool variants = true, realistic = true;
+  std::string json_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << a << " needs a value\n";
+        std::exit(1);
+      }
+      return argv[++i];
+    };
+    if (a == "--ict") ict = next();
+    else if (a == "--heads") heads = std::stoi(next());
+    else if (a == "--points") points = std::stoi(next());
+    else if (a == "--no-variants") variants = false;
+    else if (a == "--no-realistic") realistic = false;
+    else if (a == "--json") json_path = next();
+    else {
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE]\n";
+      return 1;
+    }
+  }
+  if (!std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
+    std::cout << "fit_quality: ICT data not found in " << ict << "; skipped\n";
+    return 0;
+  }
+  try {
+    const generic::GenericHead head = generic::load_generic_head();
+    Context ctx;
+    ctx.model = fit::fit_model_from(head);
+    const generic::IctHead neutral = generic::load_ict_head(ict);
+    ctx.ict_points = fit::ict_points(head.control, neutral);
+    const generic::LandmarkSet* set = head.annotations.find_landmark_set("multipie68");
+    if (!set) throw InvalidInput("the generic head has no multipie68 landmark set");
+    for (const std::string& n : set->landmarks) {
+      const generic::Landmark* l = head.annotations.find_landmark(n);
+      if (!l || l->ict_vertex < 0) throw InvalidInput("landmark " + n + " has no ICT vertex");
+      ctx.lm_points.push_back({l->name, l->point.face, l->point.bary});
+      ctx.lm_ict.push_back(l->ict_vertex);
+    }
+    // The floor: the correspondence points on the generic control mesh itself
+    // against the ICT neutral's vertices (how well the asset's coarse
+    // control mesh can represent an ICT vertex at all).
+    {
+      const auto on_generic = fit::locate_on_control(head.control, ctx.ict_points);
+      std::vector<double> f, s;
+      int nc = 0, nfc = 0;
+      ctx.covered.assign(on_generic.size(), 0);
+      for (size_t i = 0; i < on_generic.size(); ++i) {
+        const double e = (on_generic[i].position - neutral.skin.V.row(static_cast<int>(i)).transpose()).norm();
+        s.push_back(e);
+        if (static_cast<int>(i) < kFaceEnd) f.push_back(e);
+        ctx.covered[i] = e <= kCoveredMm;
+        nc += ctx.covered[i];
+        if (static_cast<int>(i) < kFaceEnd) nfc += ctx.covered[i];
+      }
+      std::cout << "ICT correspondence on the generic control mesh vs the ICT neutral (no fit), mm: face "
+                << fmt4(stats(f)) << ", skin " << fmt4(stats(s)) << "\n";
+      std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
+                << " of " << f.size() << " face vertices\n\n";
+    }
+    nlohmann::json out = {{"runs", nlohmann::json::array()}};
+    std::vector<Measured> rows;
+    for (int k = 0; k < heads; ++k) {
+      generic::RandomIctHeadOptions ro;
+      ro.seed = 101 + static_cast<unsigned>(k);
+      const generic::RandomIctHead person = generic::random_ict_head(ict, ro);
+      const TriMesh surface = generic::ict_scan_surface(person.head);
+      scansim::ScanOptions so = scansim::preset_options(scansim::Preset::Typical, points, 7 + static_cast<unsigned>(k));
+      so.head_to_mesh = person.placement;
+      const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+      const TriMesh truth_skin = skin_only(person.head);
+      std::ostringstream w;
+      for (double x : person.weights) w << fmt(x) << " ";
+      std::cout << "head " << k << ": seed " << ro.seed << ", yaw " << fmt(person.yaw_deg, 1) << " deg, position ("
+                << fmt(person.placement.translation().x(), 0) << ", " << fmt(person.placement.translation().y(), 0)
+                << ", " << fmt(person.placement.translation().z(), 0) << ") mm, weights " << w.str() << "\n";
+      std::cout << "  scan (typical): " << scan.surface_points << " surface + " << scan.outlier_points
+                << " outliers, " << fmt(scan.seconds, 2) << " s\n";
+      std::vector<std::pair<std::string, Eigen::Affine3d>> variants_list = {{"as placed", Eigen::Affine3d::Identity()}};
+      if (variants && k == 0) {
+        const Eigen::Vector3d c = bounding_box(scan.cloud.P).center();
+        for (int axis = 0; axis < 3; ++axis)
+          for (double deg : {90.0, 180.0}) {
+            const Eigen::Affine3d M = Eigen::Translation3d(c) *
+                                      Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::Unit(axis)) *
+                                      Eigen::Translation3d(-c);
+            variants_list.push_back({std::string("rotated ") + fmt(deg, 0) + " about " + "XYZ"[axis], M});
+          }
+        variants_list.push_back({"in metres", Eigen::Affine3d(Eigen::Scaling(0.001))});
+      }
+      for (const auto& [vname, M] : variants_list) {
+        PointCloud cloud = scan.cloud;
+        cloud.scalars.clear();
+        for (int i = 0; i < cloud.size(); ++i) cloud.P.row(i) = (M * cloud.P.row(i).transpose()).transpose();
+        const std::string name = "head " + std::to_string(k) + ", " + vname;
+        Measured m = fit_and_measure(ctx, name, cloud, M, person.head, truth_skin);
+        std::cout << "\n" << name << ":\n" << m.stage_table << "\n";
+        rows.push_back(m);
+        out["runs"].push_back(measured_json(m));
+      }
+    }
+    std::cout << "\nTypical scans, " << points << " points, no landmarks (errors in mm):\n\n";
+    print_header();
+    for (const Measured& m : rows) print_row(m);
+
+    if (realistic) {
+      // The peers' "Realistic scan": identity005 in mm, rotated 8° about +Y
+      // then moved by (12, −30, 250) mm; 14 views, 700² depth buffers, hair
+      // and neck holes, σ = 0.3 mm, 0.3% outliers.
+      std::vector<double> w(6, 0.0);
+      w[5] = 1.0;
+      generic::IctHead id5 = generic::ict_identity_mix(ict, w);
+      const Eigen::Isometry3d place =
+          Eigen::Translation3d(12, -30, 250) * Eigen::AngleAxisd(8.0 * M_PI / 180.0, Eigen::Vector3d::UnitY());
+      generic::place_ict_head(id5, place);
+      const TriMesh surface = generic::ict_scan_surface(id5);
+      scansim::ScanOptions so = scansim::preset_options(scansim::Preset::Realistic, 300000, 2);
+      // Only the skin occludes (docs/scansim.md): the peers' share of eyeball points.
+      for (int f = 0; f < id5.skin.num_faces(); ++f) so.occluder_faces.push_back(f);
+      const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+      const MeshIndex skin_index(id5.skin);
+      const ClosestPoints d = skin_index.closest_points(scan.cloud.P, 2.0);
+      double sum = 0;
+      for (int i = 0; i < d.distance.size(); ++i)
+        if (d.face(i) >= 0) sum += d.distance(i);
+      RowMatX3d inl(d.num_found, 3);
+      for (int i = 0, k = 0; i < scan.cloud.size(); ++i)
+        if (d.face(i) >= 0) inl.row(k++) = scan.cloud.P.row(i);
+      std::cout << "\nRealistic scan of identity005 (peers' conditions): " << d.num_found << " of "
+                << scan.cloud.size() << " points within 2 mm of the true skin ("
+                << fmt(100.0 * d.num_found / scan.cloud.size(), 1) << "%), mean " << fmt(sum / d.num_found, 3)
+                << " mm; diagonal " << fmt(bounding_box(scan.cloud.P).diagonal(), 1) << " mm with outliers, "
+                << fmt(bounding_box(inl).diagonal(), 1) << " mm inliers, " << fmt(bounding_box(id5.skin.V).diagonal(), 1)
+                << " mm true skin; " << fmt(scan.seconds, 2) << " s\n";
+      PointCloud cloud = scan.cloud;
+      cloud.scalars.clear();
+      Measured m = fit_and_measure(ctx, "headforge, no landmarks", cloud, Eigen::Affine3d::Identity(), id5, id5.skin);
+      std::cout << "\n" << m.stage_table << "\n";
+      std::cout << "\nRealistic scan (../shared/peers/BASELINES.md form; the peers were given the 68 exact landmarks, "
+                   "headforge none):\n\n";
+      std::cout << "| peer | wall time | corr. error, skin: mean / median / p95 / max | corr. error, face: mean / "
+                   "median / p95 / max | 68 landmarks: mean (max) | surface distance, mm | surface distance, % of scan "
+                   "diagonal |\n|---|---|---|---|---|---|---|\n";
+      std::cout << "| `nricp_amberg` (peers) | 132.1 s | 5.50 / 3.74 / 17.22 / 36.1 | 4.04 / 2.53 / 11.27 / 19.2 | "
+                   "2.31 (9.49) | 0.688 / 22.27 | 0.109% / 3.53% |\n";
+      std::cout << "| `nricp_sumner` (peers) | 20.3 s | 0.83 / 0.28 / 2.94 / 23.6 | 0.41 / 0.19 / 0.97 / 11.5 | "
+                   "0.04 (0.09) | 0.368 / 7.09 | 0.0582% / 1.12% |\n";
+      if (m.failure.empty())
+        std::cout << "| headforge, no landmarks (covered vertices: skin " << fmt(m.skin_covered.mean) << ", face "
+                  << fmt(m.face_covered.mean) << " mm) | " << fmt(m.seconds, 1) << " s | " << fmt4(m.skin) << " | "
+                  << fmt4(m.face) << " | " << fmt(m.lm68.mean) << " (" << fmt(m.lm68.max) << ") | "
+                  << fmt(m.surface_mean_mm, 3) << " / " << fmt(m.surface_max_mm) << " | " << fmt(m.surface_mean_pct, 4)
+                  << "% / " << fmt(m.surface_max_pct) << "% |\n";
+      else
+        std::cout << "| headforge, no landmarks | failed: " << m.failure << " ||||||\n";
+      out["realistic"] = {{"inliers", d.num_found},
+                          {"points", scan.cloud.size()},
+                          {"inlier_mean_mm", sum / d.num_found},
+                          {"fit", measured_json(m)}};
+    }
+    if (!json_path.empty()) {
+      std::ofstream f(json_path);
+      f << out.dump(2) << "\n";
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "fit_quality: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}

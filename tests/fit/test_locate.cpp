@@ -1,0 +1,222 @@
+// Reading generic points off a fitted hierarchy (fit/locate.h): control
+// vertices stay vertices, points on a level without details lie on that
+// level's surface where the flat control triangle put them, the descent is
+// exact where the scheme reproduces the data (planes), and the CLI agrees
+// with the library.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+#include <random>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/fit/locate.h"
+#include "headforge/generic/generic_head.h"
+#include "headforge/io/mesh_io.h"
+#include "headforge/subdiv/hierarchy_io.h"
+#include "helpers.h"
+
+namespace headforge::fit {
+namespace {
+
+/// A hierarchy of `control` with details measured against a sphere of
+/// radius 1.05 (non-zero details on every level).
+subdiv::Hierarchy sphere_hierarchy(const TriMesh& control, int levels) {
+  subdiv::ImplicitTarget::Options o;
+  o.max_distance = 0.5;
+  const subdiv::ImplicitTarget target([](const Eigen::Vector3d& p) { return p.norm() - 1.05; }, o);
+  subdiv::HierarchyOptions ho;
+  ho.levels = levels;
+  return subdiv::build_hierarchy(control, target, ho).hierarchy;
+}
+
+/// The same hierarchy with every detail set to zero.
+subdiv::Hierarchy without_details(subdiv::Hierarchy h) {
+  for (Eigen::VectorXd& d : h.details) d.setZero();
+  return h;
+}
+
+std::vector<GenericPoint> random_points(const TriMesh& m, int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<GenericPoint> pts;
+  for (int i = 0; i < n; ++i) {
+    double a = U(rng), b = U(rng);
+    if (a + b > 1) {
+      a = 1 - a;
+      b = 1 - b;
+    }
+    pts.push_back({"p" + std::to_string(i), static_cast<int>(U(rng) * m.num_faces()) % m.num_faces(),
+                   Eigen::Vector3d(1 - a - b, a, b)});
+  }
+  return pts;
+}
+
+TEST(Locate, ControlVertexStaysThatVertex) {
+  const TriMesh ico = test::icosahedron();
+  const subdiv::Hierarchy h = sphere_hierarchy(ico, 3);
+  std::vector<GenericPoint> pts;
+  for (int f = 0; f < ico.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) pts.push_back({"", f, Eigen::Vector3d::Unit(k)});
+  const TriMesh L3 = subdiv::hierarchy_level_mesh(h, 3);
+  const auto located = locate(h, pts, 3);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const int v = ico.F(pts[i].face, static_cast<int>(i % 3));
+    // The child face keeps the vertex as a corner with barycentric 1 …
+    const int corner = static_cast<int>(i % 3);
+    EXPECT_EQ(L3.F(located[i].level_face, 0), v);
+    EXPECT_EQ(located[i].level_bary, Eigen::Vector3d::UnitX()) << corner;
+    // … and the scheme interpolates (no level-0 details): the control position.
+    EXPECT_EQ(located[i].position, h.V0.row(v).transpose());
+  }
+}
+
+TEST(Locate, PlanarControlMeshIsReproducedExactly) {
+  // Butterfly subdivision reproduces linear data on a regular lattice (the
+  // new vertices of a regular planar grid are the edge midpoints): with zero
+  // details, a located point is where the flat control triangle put it, to
+  // rounding. Near the grid's corners the boundary rule bends around the
+  // corner; a new vertex depends on two rings of its level, so the levels
+  // 1, 2, 3 reach at most 2 + 1 + 0.5 control rings in from the boundary:
+  // faces 4 or more rings in are exact.
+  TriMesh g = test::grid(13);
+  g.V.col(2) = 0.3 * g.V.col(0) - 0.2 * g.V.col(1);  // a tilted plane
+  subdiv::Hierarchy h;
+  {
+    subdiv::ImplicitTarget::Options o;
+    o.max_distance = 0.1;
+    const subdiv::ImplicitTarget none([](const Eigen::Vector3d&) { return 1.0; }, o);  // no root: details 0
+    subdiv::HierarchyOptions ho;
+    ho.levels = 3;
+    h = subdiv::build_hierarchy(g, none, ho).hierarchy;
+  }
+  for (const Eigen::VectorXd& d : h.details) EXPECT_EQ(d.cwiseAbs().maxCoeff(), 0.0);
+  std::vector<GenericPoint> pts;
+  for (const GenericPoint& p : random_points(g, 3000, 3)) {
+    bool inner = true;
+    for (int k = 0; k < 3; ++k) {
+      const int v = g.F(p.face, k), i = v % 13, j = v / 13;
+      inner = inner && i >= 4 && i <= 8 && j >= 4 && j <= 8;
+    }
+    if (inner) pts.push_back(p);
+  }
+  ASSERT_GT(pts.size(), 100u);
+  for (int level = 0; level <= 3; ++level) {
+    const auto located = locate(h, pts, level);
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector3d expect = pts[i].bary[0] * g.V.row(g.F(pts[i].face, 0)).transpose() +
+                                     pts[i].bary[1] * g.V.row(g.F(pts[i].face, 1)).transpose() +
+                                     pts[i].bary[2] * g.V.row(g.F(pts[i].face, 2)).transpose();
+      // 1e-12: a few roundings of coordinates of order 1.
+      EXPECT_LT((located[i].position - expect).norm(), 1e-12) << "level " << level;
+    }
+  }
+}
+
+TEST(Locate, EdgeMidpointIsTheNewVertex) {
+  const TriMesh ico = test::icosahedron();
+  const subdiv::Hierarchy h = sphere_hierarchy(ico, 2);
+  const TriMesh L1 = subdiv::hierarchy_level_mesh(h, 1);
+  const std::vector<GenericPoint> pts = {{"m", 4, Eigen::Vector3d(0.5, 0.5, 0.0)}};
+  const auto q = locate(h, pts, 1)[0];
+  // Midpoint of edge F(4,0)–F(4,1): corner 0 child with barycentrics (0, 1, 0),
+  // i.e. the new vertex m_0 of that edge, displaced by its detail.
+  EXPECT_EQ(q.level_face, 4 * 4 + 0);
+  EXPECT_EQ(q.level_bary, Eigen::Vector3d::UnitY());
+  EXPECT_GE(L1.F(q.level_face, 1), ico.num_vertices());
+  EXPECT_EQ(q.position, L1.V.row(L1.F(q.level_face, 1)).transpose());
+}
+
+TEST(Locate, PointsLieOnTheLevelSurface) {
+  // On a curved mesh with and without details, the located point is on the
+  // level's surface (distance to the level mesh at rounding level) and at
+  // the same relative place: the descent keeps the point inside its face.
+  const TriMesh ico = test::icosahedron();
+  const subdiv::Hierarchy with = sphere_hierarchy(ico, 3), without = without_details(with);
+  const auto pts = random_points(ico, 300, 9);
+  for (const subdiv::Hierarchy* h : {&with, &without}) {
+    const MeshIndex index(subdiv::hierarchy_level_mesh(*h, 3));
+    const auto located = locate(*h, pts, 3);
+    for (const LocatedPoint& p : located) {
+      EXPECT_LT(index.closest_point(p.position).distance, 1e-12);
+      EXPECT_GE(p.level_bary.minCoeff(), 0.0);
+      EXPECT_NEAR(p.level_bary.sum(), 1.0, 1e-12);
+      EXPECT_EQ(p.level_face >> 6, p.face);  // 3 levels of 4 children: face · 64 + child
+    }
+  }
+  // With sphere details the located points lie between the control
+  // vertices' radius 1 (no level-0 details) and the target's 1.05; flat
+  // level-3 triangles (edges ≈ 0.14) sag by less than 0.003 inside that.
+  for (const LocatedPoint& p : locate(with, pts, 3)) {
+    EXPECT_GT(p.position.norm(), 1.0 - 0.01);
+    EXPECT_LT(p.position.norm(), 1.05 + 0.01);
+  }
+}
+
+TEST(Locate, RejectsBadInput) {
+  const TriMesh ico = test::icosahedron();
+  const subdiv::Hierarchy h = sphere_hierarchy(ico, 1);
+  EXPECT_THROW(locate(h, {{"x", 20, Eigen::Vector3d(1, 0, 0)}}), InvalidInput);
+  EXPECT_THROW(locate(h, {{"x", 0, Eigen::Vector3d(1, 0, 0)}}, 2), InvalidInput);
+  EXPECT_THROW(parse_generic_points("{\"points\": [{\"face\": 1, \"bary\": [0.5, 0.6, 0]}]}", "p.json"), InvalidInput);
+  EXPECT_THROW(parse_generic_points("{\"points\": [{\"bary\": [1, 0, 0]}]}", "p.json"), InvalidInput);
+  EXPECT_THROW(parse_generic_points("[]", "p.json"), InvalidInput);
+  const auto ok = parse_generic_points("{\"points\": [{\"name\": \"a\", \"face\": 3, \"bary\": [0.25, 0.25, 0.5]}]}", "p");
+  ASSERT_EQ(ok.size(), 1u);
+  EXPECT_EQ(ok[0].name, "a");
+  EXPECT_EQ(ok[0].face, 3);
+}
+
+TEST(LocateCli, AgreesWithTheLibrary) {
+  const TriMesh ico = test::icosahedron();
+  const subdiv::Hierarchy h = sphere_hierarchy(ico, 2);
+  test::TempDir dir;
+  subdiv::write_hierarchy(h, dir / "hierarchy.hfh");
+  const auto pts = random_points(ico, 20, 4);
+  test::write_text(dir / "points.json", generic_points_to_json(pts));
+  const auto run = test::run_cli("locate " + dir.path().string() + " --points " + (dir / "points.json").string() +
+                                 " -o " + (dir / "out.json").string() + " --level 1");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(dir / "out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["level"], 1);
+  const auto lib = locate(h, pts, 1);
+  ASSERT_EQ(j["points"].size(), lib.size());
+  for (size_t i = 0; i < lib.size(); ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(j["points"][i]["position"][k].get<double>(), lib[i].position[k], 1e-12);
+  // Level beyond the hierarchy: bad input.
+  EXPECT_EQ(test::run_cli("locate " + dir.path().string() + " --points " + (dir / "points.json").string() + " -o " +
+                          (dir / "o2.json").string() + " --level 3")
+                .exit_code,
+            2);
+  // A folder without a fit: bad input.
+  test::TempDir empty;
+  EXPECT_EQ(test::run_cli("locate " + empty.path().string() + " --points landmarks -o " + (dir / "o3.json").string())
+                .exit_code,
+            2);
+}
+
+TEST(LocateCli, LandmarksOnTheUnfittedGenericHead) {
+  // A "fit" that is the generic control mesh itself: every landmark comes
+  // back at its annotated position.
+  const generic::GenericHead head = generic::load_generic_head();
+  test::TempDir dir;
+  io::write_mesh(head.control, dir / "control.ply");
+  const auto run =
+      test::run_cli("locate " + dir.path().string() + " --points landmarks -o " + (dir / "out.json").string());
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(dir / "out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["points"].size(), head.annotations.landmarks.size());
+  for (size_t i = 0; i < head.annotations.landmarks.size(); ++i) {
+    const generic::Landmark& l = head.annotations.landmarks[i];
+    EXPECT_EQ(j["points"][i]["name"], l.name);
+    // 1e-6 mm: the PLY writer's precision and the stored positions' rounding.
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(j["points"][i]["position"][k].get<double>(), l.position[k], 1e-6);
+  }
+}
+
+}  // namespace
+}  // namespace headforge::fit
