@@ -13,9 +13,16 @@
 //
 // Benchmarks:
 //   BM_SubdivideCached/<mesh>/<level>/<threads>     positions only, stencils precomputed (V_L from V_0)
-//   BM_SubdivideFromScratch/<mesh>/<level>/<threads> topology + stencils + positions
+//   BM_SubdivideFromScratch/<mesh>/<level>/<threads> butterfly_subdivide: the mesh of level L from the
+//                                                   control mesh alone (connectivity + positions), what
+//                                                   OpenMesh's ModifiedButterflyT does per call
+//   BM_PrepareSubdivider/<mesh>/<level>/<threads>   ButterflySubdivider construction (topology and stencils
+//                                                   of every level) + one evaluation
+//   BM_FirstCall                                    butterfly_subdivide(head4k, 3) as the first call in the
+//                                                   process (run alone: --benchmark_filter=FirstCall)
 //   BM_OpenMeshButterfly/<mesh>/<level>             OpenMesh 9 ModifiedButterflyT (1 thread, in place)
-//   BM_SpeedupVsOpenMesh/<mesh>                     both in one loop, best of 5, ratios as counters
+//   BM_SpeedupVsOpenMesh/<mesh>                     both in one loop, best of 5 (level 1: of 21),
+//                                                   ratios as counters
 //   BM_HierarchyFullRebuild/head4k/<level>          evaluate every level with normals and details
 //   BM_LocalUpdate/head4k/<level>/<moved>           LocalUpdater::move of 1 or 10 control vertices
 //
@@ -160,12 +167,39 @@ void BM_SubdivideFromScratch(benchmark::State& state) {
   set_threads(static_cast<int>(state.range(2)));
   int faces = 0;
   for (auto _ : state) {
+    const hf::TriMesh r = sd::butterfly_subdivide(*m, level);
+    benchmark::DoNotOptimize(r.V.data());
+    faces = r.num_faces();
+  }
+  state.counters["faces/s"] = benchmark::Counter(faces, benchmark::Counter::kIsIterationInvariantRate);
+  set_threads(0);
+}
+
+void BM_PrepareSubdivider(benchmark::State& state) {
+  const hf::TriMesh* m = mesh(static_cast<int>(state.range(0)));
+  if (!m) return state.SkipWithError("mesh data not found");
+  const int level = static_cast<int>(state.range(1));
+  set_threads(static_cast<int>(state.range(2)));
+  for (auto _ : state) {
     const sd::ButterflySubdivider s(m->F, m->num_vertices(), level);
     hf::RowMatX3d V = s.subdivide(m->V);
     benchmark::DoNotOptimize(V.data());
-    faces = static_cast<int>(s.faces(level).rows());
   }
-  state.counters["faces/s"] = benchmark::Counter(faces, benchmark::Counter::kIsIterationInvariantRate);
+  set_threads(0);
+}
+
+/// The first subdivision in the process (head4k, level 3, 1 thread): none of
+/// the memory it writes has been touched by the process before. Meaningful
+/// only when run alone: --benchmark_filter=FirstCall.
+void BM_FirstCall(benchmark::State& state) {
+  const hf::TriMesh* m = mesh(0);
+  set_threads(1);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const hf::TriMesh r = sd::butterfly_subdivide(*m, 3);
+    benchmark::DoNotOptimize(r.V.data());
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
   set_threads(0);
 }
 
@@ -211,7 +245,8 @@ void BM_SpeedupVsOpenMesh(benchmark::State& state) {
   const OmMesh base = to_openmesh(*m);
   for (auto _ : state) {
     for (int level = 1; level <= 3; ++level) {
-      const double om_ms = best_ms(5, [&] {
+      const int reps = level == 1 ? 21 : 5;  // level 1 takes about a millisecond: more repeats against noise
+      const double om_ms = best_ms(reps, [&] {
         OmMesh om = base;  // the copy is not part of the subdivision: subtract it below
         OpenMesh::Subdivider::Uniform::ModifiedButterflyT<OmMesh, double> sub;
         sub.attach(om);
@@ -219,11 +254,15 @@ void BM_SpeedupVsOpenMesh(benchmark::State& state) {
         sub.detach();
         benchmark::DoNotOptimize(om.n_faces());
       });
-      const double copy_ms = best_ms(5, [&] {
+      const double copy_ms = best_ms(reps, [&] {
         OmMesh om = base;
         benchmark::DoNotOptimize(om.n_faces());
       });
-      const double scratch_ms = best_ms(5, [&] {
+      const double scratch_ms = best_ms(reps, [&] {
+        const hf::TriMesh r = sd::butterfly_subdivide(*m, level);
+        benchmark::DoNotOptimize(r.V.data());
+      });
+      const double prepare_ms = best_ms(5, [&] {
         const sd::ButterflySubdivider s(m->F, m->num_vertices(), level);
         hf::RowMatX3d V = s.subdivide(m->V);
         benchmark::DoNotOptimize(V.data());
@@ -238,6 +277,7 @@ void BM_SpeedupVsOpenMesh(benchmark::State& state) {
       state.counters[L + "_openmesh_ms"] = om_net;
       state.counters[L + "_scratch_ms"] = scratch_ms;
       state.counters[L + "_cached_ms"] = cached_ms;
+      state.counters[L + "_prepare_ms"] = prepare_ms;
       state.counters[L + "_speedup_scratch"] = om_net / scratch_ms;
       state.counters[L + "_speedup_cached"] = om_net / cached_ms;
     }
@@ -355,10 +395,15 @@ BENCHMARK(BM_SubdivideCached)
     ->Args({1, 1, 1})->Args({1, 2, 1})->Args({1, 3, 1})->Args({1, 3, 2})
     ->Args({2, 3, 1})->Args({2, 3, 2})
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FirstCall)->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SubdivideFromScratch)
     ->ArgNames({"mesh", "level", "threads"})
-    ->Args({0, 3, 1})->Args({0, 3, 2})->Args({2, 3, 1})
+    ->Args({0, 3, 1})->Args({0, 3, 2})->Args({2, 1, 1})->Args({2, 2, 1})->Args({2, 3, 1})
     ->Args({1, 1, 1})->Args({1, 2, 1})->Args({1, 3, 1})->Args({1, 3, 2})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PrepareSubdivider)
+    ->ArgNames({"mesh", "level", "threads"})
+    ->Args({0, 3, 1})->Args({2, 3, 1})->Args({1, 3, 1})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenMeshButterfly)
     ->ArgNames({"mesh", "level"})

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <random>
 
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
@@ -314,6 +316,130 @@ TEST(Butterfly, StepOperatorMatchesStencils) {
   EXPECT_LT((s.step(0, values) - Eigen::MatrixXd(S0 * values)).cwiseAbs().maxCoeff(), 1e-14);
 }
 
+// ---- the one-shot path (butterfly_subdivide) against the precomputed levels ----
+
+TEST(Butterfly, LevelZeroNumberingIsTheCoreTopologys) {
+  // Level-0 edge e is edge e of core/topology.h (the hierarchy files and
+  // parent_edge rely on this numbering), with the same valences.
+  for (const TriMesh& m : {test::irregular_closed_mesh(), test::cut_open(test::irregular_closed_mesh(), 0.4)}) {
+    const LevelTopology t = build_level_topology(m.F, m.num_vertices());
+    const Topology core = build_topology(m);
+    ASSERT_EQ(t.edges, core.edges);
+    for (int f = 0; f < m.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(t.halfedge_edge[3 * f + k], core.face_edges(f, k));
+    for (int v = 0; v < m.num_vertices(); ++v) {
+      EXPECT_EQ(t.valence[v], core.valence(v));
+      EXPECT_EQ(t.is_boundary_vertex(v), core.vertex_is_boundary[v] != 0);
+    }
+    for (int h = 0; h < 3 * m.num_faces(); ++h) {
+      if (t.twin[h] < 0) continue;
+      EXPECT_EQ(t.twin[t.twin[h]], h);
+      EXPECT_EQ(t.from(t.twin[h]), t.to(h));
+    }
+  }
+}
+
+TEST(Butterfly, OneShotEqualsThePrecomputedLevels) {
+  // butterfly_subdivide evaluates the rules straight from the connectivity
+  // (no stencil rows) and refines the connectivity in place; it must give
+  // the faces of ButterflySubdivider exactly and the same positions up to
+  // the order of summation: the weights are the same, terms of a repeated
+  // vertex are added one by one instead of merged first, which moves a
+  // coordinate by a few ulps of the mesh's extent (bound: 1e-14 of the
+  // bounding-box diagonal).
+  const TriMesh closed = test::irregular_closed_mesh();
+  std::vector<std::pair<TriMesh, ButterflyOptions>> cases;
+  cases.push_back({closed, {}});
+  cases.push_back({test::cut_open(closed, 0.4), {}});
+  ButterflyOptions tensioned;
+  tensioned.tension = 0.03;
+  cases.push_back({test::grid(7), tensioned});
+  cases.push_back({test::cut_open(test::icosphere(1), 0.2), tensioned});
+  ButterflyOptions creased;
+  const Topology ct = build_topology(closed);
+  for (int e = 0; e < static_cast<int>(ct.edges.size()); e += 7) creased.creases.push_back(ct.edges[e]);
+  cases.push_back({closed, creased});
+  const auto head = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  if (std::filesystem::exists(head)) cases.push_back({io::read_mesh(head), {}});
+  for (size_t c = 0; c < cases.size(); ++c) {
+    const TriMesh& m = cases[c].first;
+    const ButterflyOptions& o = cases[c].second;
+    const double diag = bounding_box(m.V).diagonal();
+    for (int levels = 0; levels <= 3; ++levels) {
+      const TriMesh one = butterfly_subdivide(m, levels, o);
+      const ButterflySubdivider s(m.F, m.num_vertices(), levels, o);
+      ASSERT_EQ(one.F, s.faces(levels)) << "case " << c << " levels " << levels;
+      const RowMatX3d V = s.subdivide(m.V);
+      ASSERT_EQ(one.V.rows(), V.rows());
+      EXPECT_LE((one.V - V).cwiseAbs().maxCoeff(), 1e-14 * diag) << "case " << c << " levels " << levels;
+      EXPECT_EQ((one.V.topRows(m.num_vertices()) - m.V).cwiseAbs().maxCoeff(), 0.0);  // interpolation
+    }
+  }
+}
+
+TEST(Butterfly, OneShotCarriesAttributesWithThePositionRules) {
+  TriMesh m = test::cut_open(test::irregular_closed_mesh(), 0.4);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  m.C.resize(m.num_vertices(), 3);
+  for (int i = 0; i < m.C.size(); ++i) m.C.data()[i] = u(rng);
+  Eigen::VectorXd q(m.num_vertices());
+  for (int i = 0; i < q.size(); ++i) q[i] = u(rng);
+  m.vertex_scalars["quality"] = q;
+  m.UV = m.V.leftCols(2);  // a planar layout over the same connectivity
+  m.FUV = m.F;
+  const SubdividedMesh r = butterfly_subdivide_with_attributes(m, 2);
+  const ButterflySubdivider s(m.F, m.num_vertices(), 2);
+  Eigen::MatrixXd C = m.C, Q = q, UV = m.UV;
+  for (int i = 0; i < 2; ++i) {
+    C = s.step(i, C);
+    Q = s.step(i, Q);
+    UV = s.step(i, UV);
+  }
+  // Same rules, summation order aside (see OneShotEqualsThePrecomputedLevels);
+  // values are O(1) here.
+  EXPECT_LE((r.mesh.C - C.cwiseMax(0.0).cwiseMin(1.0)).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_LE((r.mesh.vertex_scalars.at("quality") - Q.col(0)).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_TRUE(r.texcoords_kept);
+  EXPECT_EQ(r.mesh.FUV, s.faces(2));
+  EXPECT_LE((r.mesh.UV - UV).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_LE((r.mesh.V - s.subdivide(m.V)).cwiseAbs().maxCoeff(), 1e-14 * bounding_box(m.V).diagonal());
+}
+
+TEST(Butterfly, OneShotRejectsWhatTheSubdividerRejects) {
+  TriMesh m;
+  m.V.setRandom(5, 3);
+  auto both_throw = [&](const ButterflyOptions& o = {}) {
+    EXPECT_THROW(butterfly_subdivide(m, 2, o), InvalidInput);
+    EXPECT_THROW(ButterflySubdivider(m.F, m.num_vertices(), 2, o), InvalidInput);
+  };
+  m.F.resize(3, 3);
+  m.F << 0, 1, 2, 1, 0, 3, 0, 1, 4;  // edge (0,1) in three faces
+  both_throw();
+  m.F.resize(2, 3);
+  m.F << 0, 1, 2, 0, 1, 3;  // inconsistent orientation
+  both_throw();
+  m.F << 0, 1, 2, 0, 3, 4;  // two fans at vertex 0
+  both_throw();
+  m.F.resize(1, 3);
+  m.F << 0, 1, 5;  // index out of range
+  both_throw();
+  m.F << 0, 1, 1;
+  both_throw();
+  ButterflyOptions o;
+  o.creases = {{2, 4}};
+  m.F << 0, 1, 2;
+  both_throw(o);
+  o.tension = std::nan("");
+  o.creases.clear();
+  both_throw(o);
+  EXPECT_THROW(butterfly_subdivide(m, -1), InvalidInput);
+  // Isolated vertices are carried through.
+  const TriMesh r = butterfly_subdivide(m, 2);
+  EXPECT_EQ(r.num_vertices(), 5 + 3 + 9);
+  EXPECT_EQ(r.V.row(4), m.V.row(4));
+}
+
 // ---- agreement with OpenMesh 9 ModifiedButterflyT ----
 
 void expect_matches_openmesh(const TriMesh& m, int levels, double tol_rel) {
@@ -351,6 +477,18 @@ TEST(ButterflyVsOpenMesh, OpenMeshesAgreeIncludingBoundaries) {
   expect_matches_openmesh(test::cut_open(test::irregular_closed_mesh(), 0.5), 3, 1e-10);
   expect_matches_openmesh(test::cut_open(test::icosphere(1), 0.2), 3, 1e-10);
   expect_matches_openmesh(test::grid(7), 3, 1e-10);
+}
+
+TEST(ButterflyVsOpenMesh, OneShotLevel3) {
+  // The one-shot path against OpenMesh directly (not through the stencils).
+  for (const TriMesh& m : {test::irregular_closed_mesh(), test::cut_open(test::icosphere(1), 0.2)}) {
+    const ButterflySubdivider s(m.F, m.num_vertices(), 3);  // for OpenMesh's vertex order only
+    const RowMatX3d om = test::openmesh_butterfly_levels(m, s, 3).back();
+    const TriMesh one = butterfly_subdivide(m, 3);
+    ASSERT_EQ(om.rows(), one.V.rows());
+    ASSERT_FALSE(om.hasNaN());
+    EXPECT_LT((om - one.V).rowwise().norm().maxCoeff(), 1e-10 * bounding_box(m.V).diagonal());
+  }
 }
 
 TEST(ButterflyVsOpenMesh, IctSkinIncludingItsBoundary) {

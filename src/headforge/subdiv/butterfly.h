@@ -198,7 +198,14 @@ class ButterflySubdivider {
 };
 
 /// One-off: the mesh after `levels` steps (positions only; other attributes
-/// are not carried). Throws InvalidInput as ButterflySubdivider.
+/// are not carried). The vertex and face numbering is ButterflySubdivider's
+/// and the positions agree with it to rounding (the same rules, summed term
+/// by term); nothing is precomputed: the connectivity is refined in place
+/// in arrays sized once for the last level refined, and new vertices are
+/// evaluated straight from the rules (no stencil rows), so one call costs
+/// about what one evaluation of a prepared ButterflySubdivider does plus the
+/// connectivity. Use ButterflySubdivider to subdivide many position sets of
+/// one topology. Throws InvalidInput as ButterflySubdivider.
 TriMesh butterfly_subdivide(const TriMesh& mesh, int levels, const ButterflyOptions& options = {});
 
 /// Row r of the stencils applied to row-major #V×3 positions `in`, written

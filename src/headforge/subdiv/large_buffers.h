@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <vector>
 
 #if defined(__linux__)
@@ -38,6 +40,41 @@ inline void advise_huge_pages(const void* data, std::size_t bytes) {
   (void)bytes;
 #endif
 }
+
+/// A block of uninitialised bytes, prefaulted. From 1 MiB on it is 2 MiB
+/// aligned and rounded up to whole 2 MiB pages with transparent huge pages
+/// requested for all of it, so that first touch costs one fault per 2 MiB
+/// instead of one per 4 KiB (advise_huge_pages on an unaligned allocation
+/// only reaches its aligned interior).
+class HugeBlock {
+ public:
+  HugeBlock() = default;
+  explicit HugeBlock(std::size_t bytes) {
+    constexpr std::size_t kHuge = std::size_t(2) << 20;
+    if (bytes >= kHuge / 2) {
+      const std::size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+      data_ = static_cast<char*>(std::aligned_alloc(kHuge, rounded));
+      if (data_ == nullptr) throw std::bad_alloc();
+      advise_huge_pages(data_, rounded);
+    } else if (bytes > 0) {
+      data_ = static_cast<char*>(std::malloc(bytes));
+      if (data_ == nullptr) throw std::bad_alloc();
+      advise_huge_pages(data_, bytes);
+    }
+  }
+  HugeBlock(const HugeBlock&) = delete;
+  HugeBlock& operator=(const HugeBlock&) = delete;
+  HugeBlock(HugeBlock&& o) noexcept : data_(o.data_) { o.data_ = nullptr; }
+  HugeBlock& operator=(HugeBlock&& o) noexcept {
+    std::swap(data_, o.data_);
+    return *this;
+  }
+  ~HugeBlock() { std::free(data_); }
+  char* data() const { return data_; }
+
+ private:
+  char* data_ = nullptr;
+};
 
 /// v.resize(n) with huge pages requested before the elements are written.
 template <class T>
