@@ -150,9 +150,11 @@ inline void wing(const Conn& t, int q, int o, double weight, Add& add) {
 
 /// The terms (vertex, weight) of the new vertex on edge e, in a fixed order
 /// (a vertex may appear more than once). The rules of the file comment of
-/// butterfly.h.
-template <class Add>
-inline void edge_terms(const Conn& t, const KWeights& kw, double w, int e, Add& add) {
+/// butterfly.h. With kSkipKStencils, edges with an interior extraordinary
+/// end emit nothing and return false (their K-stencils are evaluated per
+/// vertex by the one-shot path).
+template <bool kSkipKStencils = false, class Add>
+inline bool edge_terms(const Conn& t, const KWeights& kw, double w, int e, Add& add) {
   const int h = t.edge_he[e];
   const int a0 = t.from(h), a1 = t.to(h);
   const int th = t.sheet_twin(h);
@@ -174,17 +176,18 @@ inline void edge_terms(const Conn& t, const KWeights& kw, double w, int e, Add& 
       add(a0, -2.0 / 16.0);
       add(a1, 1.0 / 16.0);
     }
-    return;
+    return true;
   }
 
   const bool cut0 = t.cut[a0] > 0, cut1 = t.cut[a1] > 0;
   const bool irr0 = !cut0 && t.valence[a0] != 6;
   const bool irr1 = !cut1 && t.valence[a1] != 6;
   if (irr0 || irr1) {
+    if constexpr (kSkipKStencils) return false;
     const double scale = (irr0 && irr1) ? 0.5 : 1.0;
     if (irr0) k_terms(t, kw, h, scale, add);
     if (irr1) k_terms(t, kw, th, scale, add);
-    return;
+    return true;
   }
 
   // 10-point butterfly (8-point for w = 0), wings completed across cuts.
@@ -218,6 +221,7 @@ inline void edge_terms(const Conn& t, const KWeights& kw, double w, int e, Add& 
       add(a1, -w);
     }
   }
+  return true;
 }
 
 /// Upper bound of the number of distinct vertices of edge e's stencil.
@@ -286,7 +290,11 @@ void check_faces(const int* F, int nf, int nv) {
 /// off[v+1]-1 hold the half-edge he (v -> to) and the half-edge `in`
 /// (third -> v) of the same face.
 struct VertexOut {
-  std::unique_ptr<int[]> off, he, to, in, third;
+  struct Entry {
+    int he, to, in, third;
+  };
+  std::unique_ptr<int[]> off;
+  std::unique_ptr<Entry[]> e;
   int out_begin(int v) const { return off[v]; }
   int out_end(int v) const { return off[v + 1]; }
 };
@@ -295,10 +303,7 @@ VertexOut outgoing(const int* F, int nf, int nv) {
   VertexOut o;
   const size_t nh = 3 * static_cast<size_t>(nf);
   o.off.reset(new int[static_cast<size_t>(nv) + 1]());
-  o.he.reset(new int[nh]);
-  o.to.reset(new int[nh]);
-  o.in.reset(new int[nh]);
-  o.third.reset(new int[nh]);
+  o.e.reset(new VertexOut::Entry[nh]);
   for (size_t h = 0; h < nh; ++h) ++o.off[F[h] + 1];
   for (int v = 0; v < nv; ++v) o.off[v + 1] += o.off[v];
   std::unique_ptr<int[]> fill(new int[static_cast<size_t>(nv)]);
@@ -307,11 +312,7 @@ VertexOut outgoing(const int* F, int nf, int nv) {
     const int* c = F + 3 * static_cast<size_t>(f);
     for (int k = 0; k < 3; ++k) {
       const int k1 = k == 2 ? 0 : k + 1, k2 = k == 0 ? 2 : k - 1;
-      const int q = fill[c[k]]++;
-      o.he[q] = 3 * f + k;
-      o.to[q] = c[k1];
-      o.in[q] = 3 * f + k2;
-      o.third[q] = c[k2];
+      o.e[fill[c[k]]++] = {3 * f + k, c[k1], 3 * f + k2, c[k2]};
     }
   }
   return o;
@@ -329,7 +330,7 @@ struct EdgeArrays {
 [[noreturn]] void throw_repeated_edge(const VertexOut& o, int a, int b) {
   // a -> b is used by two triangles; with b -> a as well the edge has three.
   bool reverse = false;
-  for (int q = o.out_begin(b); q < o.out_end(b); ++q) reverse |= o.to[q] == a;
+  for (int q = o.out_begin(b); q < o.out_end(b); ++q) reverse |= o.e[q].to == a;
   const std::string edge = "(" + std::to_string(std::min(a, b)) + ", " + std::to_string(std::max(a, b)) + ")";
   if (reverse) throw InvalidInput("subdivision needs an edge-manifold mesh: edge " + edge + " is shared by more than two triangles");
   throw InvalidInput("subdivision needs consistently oriented triangles: edge " + edge + " is used twice in one direction");
@@ -362,27 +363,27 @@ int link_level0(const int* F, int nv, const VertexOut& o, int* twin, int* hedge,
   for (int v = 0; v < nv; ++v) {
     const int ob = o.out_begin(v), oe = o.out_end(v);
     for (int k = ob; k < oe; ++k) {
-      if (out_of[o.to[k]] >= 0) throw_repeated_edge(o, v, o.to[k]);
-      out_of[o.to[k]] = k;
+      if (out_of[o.e[k].to] >= 0) throw_repeated_edge(o, v, o.e[k].to);
+      out_of[o.e[k].to] = k;
     }
     int count = 0;
     for (int k = ob; k < oe; ++k) {
-      const int c = o.third[k];  // o.in[k] runs c -> v
+      const int c = o.e[k].third;  // o.e[k].in runs c -> v
       if (in_of[c] >= 0) throw_repeated_edge(o, c, v);
       in_of[c] = k;
       const int q = out_of[c];
-      const int g = q >= 0 ? o.he[q] : -1;
-      twin[o.in[k]] = g;
-      if (g >= 0) twin[g] = o.in[k];
-      if (c > v) near[count++] = {c, o.in[k], g};
+      const int g = q >= 0 ? o.e[q].he : -1;
+      twin[o.e[k].in] = g;
+      if (g >= 0) twin[g] = o.e[k].in;
+      if (c > v) near[count++] = {c, o.e[k].in, g};
     }
     int start = ob, border = 0;
     for (int k = ob; k < oe; ++k)
-      if (in_of[o.to[k]] < 0) {  // boundary half-edge out of v
-        twin[o.he[k]] = -1;
+      if (in_of[o.e[k].to] < 0) {  // boundary half-edge out of v
+        twin[o.e[k].he] = -1;
         start = k;
         ++border;
-        if (o.to[k] > v) near[count++] = {o.to[k], o.he[k], -1};
+        if (o.e[k].to > v) near[count++] = {o.e[k].to, o.e[k].he, -1};
       }
     // The fan: walk counter-clockwise from the boundary half-edge (or any);
     // after v -> b the next outgoing half-edge leads to the face's third vertex.
@@ -392,7 +393,7 @@ int link_level0(const int* F, int nv, const VertexOut& o, int* twin, int* hedge,
       int k = start, visited = 0;
       do {
         ++visited;
-        k = out_of[o.third[k]];
+        k = out_of[o.e[k].third];
       } while (k >= 0 && k != start && visited <= deg);
       manifold = visited == deg && (border == 1 ? k < 0 : k == start);
     }
@@ -401,10 +402,10 @@ int link_level0(const int* F, int nv, const VertexOut& o, int* twin, int* hedge,
                          " form more than one fan");
     valence[v] = deg + border;
     cut[v] = 2 * border;
-    if (vertex_he) vertex_he[v] = deg > 0 ? o.he[start] : -1;
+    if (vertex_he) vertex_he[v] = deg > 0 ? o.e[start].he : -1;
     for (int k = ob; k < oe; ++k) {
-      out_of[o.to[k]] = -1;
-      in_of[o.third[k]] = -1;
+      out_of[o.e[k].to] = -1;
+      in_of[o.e[k].third] = -1;
     }
     for (int i = 1; i < count; ++i)  // insertion sort: a handful of entries
       for (int j = i; j > 0 && near[j - 1].n > near[j].n; --j) std::swap(near[j - 1], near[j]);
@@ -430,9 +431,9 @@ void mark_creases(const std::vector<std::array<int, 2>>& creases, int nv, const 
     int h = -1;
     if (c[0] >= 0 && c[1] >= 0 && c[0] < nv && c[1] < nv) {
       for (int k = o.out_begin(c[0]); k < o.out_end(c[0]) && h < 0; ++k)
-        if (o.to[k] == c[1]) h = o.he[k];
+        if (o.e[k].to == c[1]) h = o.e[k].he;
       for (int k = o.out_begin(c[1]); k < o.out_end(c[1]) && h < 0; ++k)
-        if (o.to[k] == c[0]) h = o.he[k];
+        if (o.e[k].to == c[0]) h = o.e[k].he;
     }
     if (h < 0)
       throw InvalidInput("crease (" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ") is not an edge of the mesh");
@@ -969,20 +970,16 @@ void evaluate_one_shot(OneShot& shot, double tension, double* values, int cols, 
         auto extraordinary_end = [&](int v) { return c.cut[v] == 0 && c.valence[v] != 6; };
 #pragma omp parallel for schedule(static) if (ne > 20000)
         for (int e = 0; e < ne; ++e) {
+          // Edges with an extraordinary end start at 0: the K-stencils below.
           double* out = values + static_cast<size_t>(nc) * (static_cast<size_t>(nv) + e);
-          const int h = c.edge_he[e];
-          if (c.sheet_twin(h) >= 0 && (extraordinary_end(c.from(h)) || extraordinary_end(c.to(h)))) {
-            std::fill_n(out, nc, 0.0);  // the K-stencils below
-            continue;
-          }
           if constexpr (C > 0) {
             RowSum<C> acc{values};
-            edge_terms(c, kw, tension, e, acc);
+            edge_terms<true>(c, kw, tension, e, acc);
             for (int k = 0; k < C; ++k) out[k] = acc.s[k];
           } else {
             std::fill_n(out, nc, 0.0);
             DynamicRowSum acc{values, nc, out};
-            edge_terms(c, kw, tension, e, acc);
+            edge_terms<true>(c, kw, tension, e, acc);
           }
         }
         for (const OneShot::Extraordinary& x : extraordinary) {
