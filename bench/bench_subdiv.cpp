@@ -192,11 +192,11 @@ void BM_PrepareSubdivider(benchmark::State& state) {
 /// the memory it writes has been touched by the process before. Meaningful
 /// only when run alone: --benchmark_filter=FirstCall.
 void BM_FirstCall(benchmark::State& state) {
-  const hf::TriMesh* m = mesh(0);
+  const hf::TriMesh m = head4k();  // not mesh(0): that also loads the skin, whose buffers the call could reuse
   set_threads(1);
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const hf::TriMesh r = sd::butterfly_subdivide(*m, 3);
+    const hf::TriMesh r = sd::butterfly_subdivide(m, 3);
     benchmark::DoNotOptimize(r.V.data());
     state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
