@@ -57,6 +57,7 @@ void register_warp_command(CLI::App& app, CliContext& ctx);
 void register_distance_command(CLI::App& app, CliContext& ctx);
 void register_registration_study_command(CLI::App& app, CliContext& ctx);
 void register_fit_command(CLI::App& app, CliContext& ctx);
+void register_render_command(CLI::App& app, CliContext& ctx);
 
 /// One scan fit as `headforge fit` runs it (also used by `headforge demo`).
 struct FitRunArgs {
@@ -69,5 +70,7 @@ struct FitRunArgs {
 /// args.output; throws the library's exceptions (call inside run_guarded).
 void run_fit_to_folder(CliContext& ctx, const FitRunArgs& args);
 void register_make_generic_command(CLI::App& app, CliContext& ctx);
+void register_scan_sim_command(CLI::App& app, CliContext& ctx);
+void register_locate_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli
