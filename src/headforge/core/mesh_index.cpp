@@ -141,6 +141,7 @@ struct MeshIndex::Impl {
   RTCScene ray_scene = nullptr;
   RTCGeometry ray_geometry = nullptr;
   std::once_flag ray_once;
+  std::once_flag cp_once;
 
   RowMatX3d V;
   RowMatX3i F;
@@ -175,6 +176,10 @@ struct MeshIndex::Impl {
   RTCScene rays() {
     std::call_once(ray_once, [this] { build_ray_scene(); });
     return ray_scene;
+  }
+  RTCScene points() {
+    std::call_once(cp_once, [this] { build_closest_point_scene(); });
+    return cp_scene;
   }
   // Widening of the float query radius around q: the float vertices may be
   // vertex_error away from the double ones, and Embree's float sphere–box
@@ -571,7 +576,7 @@ MeshIndex::MeshIndex(const RowMatX3d& V, const RowMatX3i& F, const Options& opti
   const Aabb box = bounding_box(V);
   impl_->centre = box.center();
   impl_->compute_face_data();
-  impl_->build_closest_point_scene();
+  if (!options.lazy_closest_point) impl_->points();
 }
 
 MeshIndex::~MeshIndex() = default;
@@ -593,10 +598,12 @@ void MeshIndex::update_positions(const RowMatX3d& V) {
   im.V = V;
   im.compute_face_data();
   // A dynamic scene refits; a static one is rebuilt.
-  im.write_vertex_buffer();
-  rtcUpdateGeometryBuffer(im.cp_geometry, RTC_BUFFER_TYPE_VERTEX, 0);
-  rtcCommitGeometry(im.cp_geometry);
-  rtcCommitScene(im.cp_scene);
+  if (im.cp_scene) {  // a lazy closest-point BVH not built yet is built from the new positions
+    im.write_vertex_buffer();
+    rtcUpdateGeometryBuffer(im.cp_geometry, RTC_BUFFER_TYPE_VERTEX, 0);
+    rtcCommitGeometry(im.cp_geometry);
+    rtcCommitScene(im.cp_scene);
+  }
   if (im.ray_scene) {
     // The bounds callback reads the new face data.
     rtcCommitGeometry(im.ray_geometry);
@@ -639,6 +646,7 @@ PointQueryState closest_query(const MeshIndex::Impl& im, const double* q, double
 ClosestPoint MeshIndex::closest_point(const Eigen::Vector3d& q, double max_distance) const {
   check_query(q.data());
   check_max_distance(max_distance);
+  impl_->points();
   return to_closest_point(closest_query(*impl_, q.data(), max_distance, -1));
 }
 
@@ -651,6 +659,7 @@ ClosestPoints MeshIndex::closest_points(const RowMatX3d& queries, double max_dis
   out.bary.resize(nq, 3);
   out.point.resize(nq, 3);
   out.distance.resize(nq);
+  impl_->points();
   const std::vector<int> order = coherent_order(queries);
   const Impl& im = *impl_;
   int found = 0;

@@ -139,6 +139,10 @@ struct MeshIndexOptions {
   /// rebuilt. Queries on it are somewhat slower than on the default
   /// high-quality static build.
   bool dynamic = false;
+  /// Build the closest-point BVH on the first closest-point query instead of
+  /// in the constructor (like the ray BVH). For indices used for rays only
+  /// (e.g. a range map cast on a large skull), which then never build it.
+  bool lazy_closest_point = false;
 };
 
 /// BVH over the triangles of a mesh. Movable, not copyable. Keeps its own
