@@ -67,6 +67,30 @@ TEST(Prisms, DetectsAndRepairsAConstructedInversion) {
   EXPECT_LE(r.vertices_changed, 19);  // the tilted vertex, its ring, and the ring around the inverted wedges
 }
 
+TEST(Prisms, LastResortFixesAWedgeSmoothingCannot) {
+  // A vertex whose offset direction points back through its own triangles
+  // (below the sheet): every wedge around it has negative outer Jacobians,
+  // and no position of the inner corners can fix that. With no smoothing
+  // rounds allowed, only the last resort (turn towards the triangle normals,
+  // shrink) runs.
+  const TriMesh m = sheet(11);
+  RowMatX3d d = vertex_normals(m);
+  const int v = 5 * 11 + 5;
+  d.row(v) = -d.row(v);
+  const Eigen::VectorXd t = Eigen::VectorXd::Constant(m.num_vertices(), 3.0);
+  PrismRepairOptions o;
+  o.max_iterations = 0;
+  const PrismRepairResult r = build_prisms(m, t, d, o);
+  EXPECT_GT(r.inverted_before, 0);
+  EXPECT_EQ(r.inverted_after_smoothing, r.inverted_before);
+  EXPECT_EQ(r.inverted_after, 0);
+  EXPECT_TRUE(inverted_prisms(r.prisms).empty());
+  EXPECT_GT(r.shrink_rounds, 0);
+  // Only the corners of the inverted wedges change: the vertex and its ring.
+  EXPECT_LE(r.vertices_changed, 7);
+  EXPECT_GT(r.max_thickness_change, 0.0);
+}
+
 TEST(Prisms, ZeroThicknessIsFlat) {
   const TriMesh m = sheet(4);
   const PrismMesh p = make_prisms(m, Eigen::VectorXd::Zero(m.num_vertices()), vertex_normals(m));

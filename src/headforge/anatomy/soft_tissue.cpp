@@ -5,6 +5,7 @@
 #include <string>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/topology.h"
 #include "headforge/io/vtu.h"
 
@@ -95,14 +96,54 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
     inverted = inverted_prisms(r.prisms);
     r.iterations = it + 1;
   }
+  r.inverted_after_smoothing = static_cast<int>(inverted.size());
+
+  // Last resort at the corners of the wedges still inverted. A corner's
+  // outer Jacobian is positive when its direction lies on the outer side of
+  // the corner's triangles, which the mean of their unit normals does on any
+  // fan that is not folded onto itself; a thin wedge then has inner
+  // Jacobians close to the outer ones.
+  if (!inverted.empty()) {
+    const RowMatX3d fn = face_normals(face);
+    RowMatX3d mean_normal = RowMatX3d::Zero(n, 3);
+    for (int f = 0; f < face.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k) mean_normal.row(face.F(f, k)) += fn.row(f);
+    for (int f = 0; f < face.num_faces(); ++f)
+      if (!(fn.row(f).squaredNorm() > 0)) ++r.degenerate_outer;
+    std::vector<char> shrunk(n, 0);
+    for (int round = 0; round < options.max_shrink_rounds && !inverted.empty(); ++round) {
+      std::vector<char> active(n, 0);
+      for (int w : inverted)
+        for (int k = 0; k < 3; ++k) active[face.F(w, k)] = 1;
+      for (int v = 0; v < n; ++v) {
+        if (!active[v]) continue;
+        const double len = mean_normal.row(v).norm();
+        if (len > 0) {
+          const Eigen::Vector3d d =
+              0.5 * r.directions.row(v).transpose() + 0.5 * mean_normal.row(v).transpose() / len;
+          if (d.norm() > 0) r.directions.row(v) = d.normalized().transpose();
+        }
+        r.thickness[v] *= options.shrink;
+        changed[v] = 1;
+        shrunk[v] = 1;
+      }
+      r.prisms = make_prisms(face, r.thickness, r.directions);
+      inverted = inverted_prisms(r.prisms);
+      r.shrink_rounds = round + 1;
+    }
+    for (char c : shrunk) r.vertices_shrunk += c ? 1 : 0;
+  }
   r.inverted_after = static_cast<int>(inverted.size());
+  double change_sum = 0;
   for (int v = 0; v < n; ++v) {
     if (!changed[v]) continue;
     ++r.vertices_changed;
+    change_sum += std::abs(r.thickness[v] - thickness[v]);
     r.max_thickness_change = std::max(r.max_thickness_change, std::abs(r.thickness[v] - thickness[v]));
     const double c = std::clamp(r.directions.row(v).dot(outward_directions.row(v).normalized()), -1.0, 1.0);
     r.max_direction_change_degrees = std::max(r.max_direction_change_degrees, std::acos(c) * 180.0 / M_PI);
   }
+  if (r.vertices_changed) r.mean_thickness_change = change_sum / r.vertices_changed;
   return r;
 }
 

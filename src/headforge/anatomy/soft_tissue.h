@@ -17,7 +17,10 @@
 // it automatically by Laplacian smoothing of the inner surface, only around
 // the inverted elements (a neighbourhood that grows while some stay
 // inverted), until none is inverted; directions and thicknesses follow from
-// the smoothed inner corners.
+// the smoothed inner corners. Wedges the smoothing cannot untangle (sharp
+// folds of the face surface, where a vertex direction lies behind one of its
+// triangles) are fixed as a last resort at their own corners: the direction
+// turns towards the corner's triangle normals and the thickness shrinks.
 #include <Eigen/Core>
 #include <vector>
 
@@ -50,6 +53,13 @@ struct PrismRepairOptions {
   /// Vertices within this many rings of an inverted wedge are smoothed
   /// (one more ring every 20 rounds while wedges stay inverted).
   int rings = 1;
+  /// Last resort, for wedges still inverted after smoothing: rounds in which
+  /// the corners of each such wedge turn their direction halfway towards the
+  /// mean unit normal of their outer triangles and shrink their thickness by
+  /// `shrink` (a thin wedge whose vertical edges lie on the outer side of all
+  /// its corner's triangles is valid). Only those corners change.
+  int max_shrink_rounds = 60;
+  double shrink = 0.85;
 };
 
 struct PrismRepairResult {
@@ -57,11 +67,17 @@ struct PrismRepairResult {
   Eigen::VectorXd thickness;   ///< after repair
   RowMatX3d directions;        ///< after repair (unit, outward)
   int inverted_before = 0, inverted_after = 0;
+  /// Still inverted after the smoothing rounds (before the last resort).
+  int inverted_after_smoothing = 0;
   std::vector<int> inverted_before_list;
-  int iterations = 0;
-  int vertices_changed = 0;
-  /// Largest change of a vertex's thickness (mesh units) and direction (degrees).
-  double max_thickness_change = 0, max_direction_change_degrees = 0;
+  /// Wedges whose outer (face) triangle has zero area: flat whatever the
+  /// thickness, counted in inverted_after when present.
+  int degenerate_outer = 0;
+  int iterations = 0, shrink_rounds = 0;
+  int vertices_changed = 0, vertices_shrunk = 0;
+  /// Largest and mean change of a changed vertex's thickness (mesh units),
+  /// largest change of a direction (degrees).
+  double max_thickness_change = 0, mean_thickness_change = 0, max_direction_change_degrees = 0;
 };
 
 /// Builds the wedges and repairs inverted ones (see the file comment).
