@@ -12,6 +12,8 @@
 #include "headforge/anatomy/ct_anatomy.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
+#include "headforge/fit/fit_scan.h"
+#include "headforge/generic/generic_head.h"
 #include "headforge/io/file_util.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/io/volume_io.h"
@@ -23,7 +25,9 @@ namespace headforge::cli {
 namespace {
 
 struct AnatomyArgs {
-  std::string volume, output, face, fillmask, discardmask;
+  std::string volume, output, face, generic, fillmask, discardmask;
+  bool isosurface_face = false;
+  int face_levels = 2;
   double skin_iso = std::nan(""), bone_iso = std::nan("");
   int rows = 128, columns = 256;
 };
@@ -61,7 +65,13 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
   sub->add_option("VOLUME", a->volume, "CT volume: DICOM folder, .nii/.nii.gz, .nrrd, .mha/.mhd or .inr")->required();
   sub->add_option("-o,--output", a->output, "Output folder")->required();
   sub->add_option("--face", a->face,
-                  "Face mesh in the volume's patient coordinates (default: the skin isosurface at 4 mm voxels)");
+                  "Face mesh in the volume's patient coordinates (default: the generic head fitted to the CT skin)");
+  sub->add_option("--generic", a->generic, "Generic head folder to fit (control_mesh.ply + annotations.json)");
+  sub->add_option("--face-levels", a->face_levels, "Hierarchy level of the fitted generic head used as the face mesh")
+      ->check(CLI::Range(0, 3))
+      ->capture_default_str();
+  sub->add_flag("--isosurface-face", a->isosurface_face,
+                "Use the skin isosurface at 4 mm voxels as the face mesh instead of the fitted generic head");
   sub->add_option("--skin-iso", a->skin_iso, "Skin iso-value (default: from the histogram)");
   sub->add_option("--bone-iso", a->bone_iso, "Bone iso-value (default: from the histogram)");
   sub->add_option("--fillmask", a->fillmask, "Fill mask PNG (black: bridge by membrane), range-map sized");
@@ -82,6 +92,12 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
       if (!a->discardmask.empty()) o.discard_mask = anatomy::read_mask_png(a->discardmask, a->rows, a->columns);
       std::optional<TriMesh> face;
       if (!a->face.empty()) face = io::read_mesh(a->face);
+      std::optional<generic::GenericHead> head;
+      if (!face && !a->isosurface_face) {
+        head = a->generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a->generic);
+        o.generic_head = &*head;
+        o.face_fit.levels = a->face_levels;
+      }
       const anatomy::CtAnatomyResult r = anatomy::build_ct_anatomy(volume, face ? &*face : nullptr, {}, o);
 
       // Everything is computed: now write (each file atomically).
@@ -89,13 +105,28 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
       std::filesystem::create_directories(out);
       io::WriteOptions wo;
       wo.write_normals = false;
-      io::write_mesh(r.skin, out / "skin.ply", wo);
+      {
+        TriMesh outer = r.skin;  // the skin with a per-vertex 0/1 "outer" property
+        Eigen::VectorXd flag(r.skin.num_vertices());
+        for (int v = 0; v < r.skin.num_vertices(); ++v) flag[v] = r.outer_skin.outer[static_cast<size_t>(v)];
+        outer.vertex_scalars["outer"] = flag;
+        io::write_mesh(outer, out / "skin.ply", wo);
+      }
       io::write_mesh(r.skull, out / "skull.ply", wo);
       io::write_mesh(r.exosurface, out / "exosurface.ply", wo);
       anatomy::write_range_map_png(r.membrane.r, out / "range_map.png");
       anatomy::write_range_map_png(r.range_map.r, out / "range_map_raw.png");
       anatomy::write_mask_png(r.masks.fill, out / "fillmask.png");
       anatomy::write_mask_png(r.masks.discard, out / "discardmask.png");
+      io::write_mesh(r.face, out / "face.ply", wo);
+      if (r.face_fit) {
+        // The fitted surface beside the skin samples it was fitted to, in the head's frame.
+        PointCloud scan;
+        scan.P.resize(r.outer_skin.outer_count, 3);
+        for (int v = 0, i = 0; v < r.skin.num_vertices(); ++v)
+          if (r.outer_skin.outer[static_cast<size_t>(v)]) scan.P.row(i++) = r.skin.V.row(v);
+        viz::write_png(fit::fit_preview(r.face, scan, r.face_fit->fit), out / "face_fit.png");
+      }
       TriMesh thick = r.face;
       thick.vertex_scalars["thickness"] = r.prisms.thickness;
       io::write_mesh(thick, out / "thickness.ply", wo);
@@ -120,7 +151,47 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                         {"skull", r.skull.num_faces()},
                         {"exosurface", r.exosurface.num_faces()},
                         {"face", r.face.num_faces()}};
-      j["face_mesh"] = r.face_given ? a->face : "skin isosurface at 4 mm voxels";
+      j["face_mesh"] = r.face_given ? a->face
+                       : r.face_fit ? "generic head fitted to the skin isosurface, level " +
+                                          std::to_string(r.face_fit->level)
+                                    : "skin isosurface at 4 mm voxels";
+      const auto& fs = r.face_to_skin;
+      j["face_to_skin_mm"] = {{"isd", fs.isd},
+                              {"face_to_skin_mean", fs.a_to_b.mean},
+                              {"face_to_skin_max", fs.a_to_b.max},
+                              {"skin_to_face_mean", fs.b_to_a.mean},
+                              {"hausdorff", fs.hausdorff},
+                              {"outer_skin_isd", r.outer_isd},
+                              {"outer_skin_isd_before_snap", r.outer_isd_before_snap},
+                              {"face_to_skin_mean_before_snap", r.face_to_skin_mean_before_snap},
+                              {"snapped_vertices", r.snap ? r.snap->num_moved : 0},
+                              {"outer_skin_to_face_mean", r.outer_skin_to_face_mean},
+                              {"outer_skin_vertices", r.outer_skin.outer_count},
+                              {"outer_skin_vertices_compared", r.outer_skin_compared},
+                              {"skin_vertices", r.skin.num_vertices()}};
+      if (r.face_fit) {
+        const auto& ff = *r.face_fit;
+        nlohmann::json stages = nlohmann::json::array();
+        for (const auto& st : ff.fit.stages)
+          stages.push_back({{"stage", st.name}, {"mean", st.mean}, {"max", st.max}, {"seconds", st.seconds}});
+        j["face_fit"] = {{"scan_points", ff.scan_points},
+                         {"level", ff.level},
+                         {"vertices", ff.face.num_vertices()},
+                         {"flagged_vertices", ff.flagged},
+                         {"xor_score", ff.fit.initial.xor_score},
+                         {"stages", stages},
+                         {"seconds", ff.seconds},
+                         {"warnings", ff.fit.warnings}};
+        nlohmann::json lt = nlohmann::json::object();
+        for (size_t i = 0; i < r.landmark_thickness.size(); ++i) {
+          const anatomy::FaceLandmark& lm = ff.landmarks[i];
+          const anatomy::LandmarkThickness& t = r.landmark_thickness[i];
+          lt[lm.name] = {{"thickness", t.thickness},
+                         {"measured_corners", t.measured_corners},
+                         {"position", {lm.position.x(), lm.position.y(), lm.position.z()}}};
+        }
+        j["landmark_thickness_mm"] = lt;
+      }
       j["skull_axis"] = {{"origin", {r.axis.frame.origin.x(), r.axis.frame.origin.y(), r.axis.frame.origin.z()}},
                          {"up", {r.axis.frame.up.x(), r.axis.frame.up.y(), r.axis.frame.up.z()}},
                          {"front", {r.axis.frame.front.x(), r.axis.frame.front.y(), r.axis.frame.front.z()}},
@@ -149,10 +220,15 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                            {"cast_seconds", t.cast_seconds}};
       j["prisms"] = {{"count", r.prisms.prisms.num_prisms()},
                      {"inverted_before", r.prisms.inverted_before},
+                     {"inverted_after_smoothing", r.prisms.inverted_after_smoothing},
                      {"inverted_after", r.prisms.inverted_after},
+                     {"degenerate_outer_triangles", r.prisms.degenerate_outer},
                      {"repair_iterations", r.prisms.iterations},
+                     {"shrink_rounds", r.prisms.shrink_rounds},
                      {"vertices_changed", r.prisms.vertices_changed},
+                     {"vertices_shrunk", r.prisms.vertices_shrunk},
                      {"max_thickness_change_mm", r.prisms.max_thickness_change},
+                     {"mean_thickness_change_mm", r.prisms.mean_thickness_change},
                      {"max_direction_change_degrees", r.prisms.max_direction_change_degrees}};
       nlohmann::json steps = nlohmann::json::array();
       for (const auto& [name, s] : r.seconds) steps.push_back({{"step", name}, {"seconds", s}});

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "headforge/generic/generic_head.h"
 #include "headforge/io/volume_io.h"
 #include "anatomy/fixtures.h"
 #include "helpers.h"
@@ -47,14 +48,41 @@ TEST(CtAnatomy, SphereHeadHasTheKnownThickness) {
   // (seed 002 saw 3–5 % on faces). The repair must remove all of them.
   EXPECT_LT(r.prisms.inverted_before, r.prisms.prisms.num_prisms() / 10);
   EXPECT_EQ(r.prisms.inverted_after, 0);
-  ASSERT_EQ(r.seconds.size(), 8u);
+  // iso-values, skin, skull, range map, masks and membrane, outer skin,
+  // face mesh, face to skin distance, thickness, prisms.
+  ASSERT_EQ(r.seconds.size(), 10u);
+  // The face mesh is the skin isosurface at 4 mm voxels: it lies on the
+  // skin to within the block averaging's shift (≤ 0.1 mm, above) plus the
+  // chord error of 4 mm triangles on an 80 mm sphere (h²/8R ≈ 0.03 mm).
+  EXPECT_LT(r.face_to_skin.a_to_b.mean, 0.2);
+  EXPECT_GT(r.outer_skin.outer_count, r.skin.num_vertices() * 9 / 10);
 }
 
 TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   HEADFORGE_REQUIRE_DATA(path, "ct/head_ct.nrrd");
   if (test::sanitized_build()) GTEST_SKIP() << "the full CT pipeline is too slow under the sanitizers";
   const Volume v = io::read_volume(path);
-  const CtAnatomyResult r = build_ct_anatomy(v, nullptr);
+  const generic::GenericHead head = generic::load_generic_head();
+  CtAnatomyOptions o;
+  o.generic_head = &head;
+  const CtAnatomyResult r = build_ct_anatomy(v, nullptr, {}, o);
+  // The generic head fitted to the CT skin is the face mesh, with its eye,
+  // nostril and lower-jaw regions flagged and its landmarks carried over.
+  ASSERT_TRUE(r.face_fit.has_value());
+  EXPECT_EQ(r.face.num_faces(), head.control.num_faces() * 16);  // level 2
+  EXPECT_GT(r.thickness.flagged, 500);
+  EXPECT_EQ(r.landmark_thickness.size(), head.annotations.landmarks.size());
+  // The silhouettes of the fitted head and the outer skin match to within
+  // 10% (measured: 4.6%; a wrong orientation or the table in the scan gives
+  // 17% or more).
+  EXPECT_LT(r.face_fit->fit.initial.xor_score, 0.10);
+  // Measured: 1.2 mm from the face mesh to the skin on average. 2.5 mm
+  // catches a fit that slips off the head (the table, the airway).
+  EXPECT_LT(r.face_to_skin.a_to_b.mean, 2.5);
+  // The outer skin leaves out the table and the airway walls: measured 69%
+  // of the skin's vertices.
+  EXPECT_GT(r.outer_skin.outer_count, r.skin.num_vertices() / 2);
+  EXPECT_LT(r.outer_skin.outer_count, r.skin.num_vertices() * 9 / 10);
   // Measured iso-values of this CT (data README): skin ≈ 550, bone ≈ 1400.
   EXPECT_NEAR(r.skin_iso, 550, 60);
   EXPECT_NEAR(r.bone_iso, 1400, 150);

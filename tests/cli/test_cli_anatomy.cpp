@@ -24,10 +24,10 @@ TEST(CliAnatomy, WritesEveryOutputOfTheSphereHead) {
   io::write_volume(test::sphere_head(3.0), volume);
   const auto out = dir.path() / "anatomy";
   const test::CliRun run = test::run_cli("anatomy " + volume.string() + " -o " + out.string() +
-                                         " --skin-iso 500 --bone-iso 1500 --rows 64 --columns 128");
+                                         " --skin-iso 500 --bone-iso 1500 --rows 64 --columns 128 --isosurface-face");
   ASSERT_EQ(run.exit_code, 0) << run.output;
   for (const char* f : {"skin.ply", "skull.ply", "exosurface.ply", "range_map.png", "fillmask.png", "discardmask.png",
-                        "thickness.ply", "thickness.png", "prisms.vtu", "metrics.json"})
+                        "thickness.ply", "thickness.png", "prisms.vtu", "metrics.json", "face.ply"})
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   std::ifstream in(out / "metrics.json");
   const nlohmann::json j = nlohmann::json::parse(in);

@@ -1,11 +1,14 @@
 #include "headforge/anatomy/ct_anatomy.h"
 
 #include <chrono>
+#include <limits>
 #include <string>
 
 #include "headforge/anatomy/marching_cubes.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/core/topology.h"
 
 namespace headforge::anatomy {
 namespace {
@@ -41,6 +44,45 @@ TriMesh isosurface(const Volume& volume, double iso, int smoothing, int threads,
   if (r.mesh.num_faces() == 0)
     throw ProcessingError(std::string("the ") + what + " iso-value " + std::to_string(iso) + " gives an empty surface");
   return std::move(r.mesh);
+}
+
+// ISD of the face mesh and the skin, and the same over the outer skin (see
+// CtAnatomyResult::outer_isd).
+void measure_face_to_skin(CtAnatomyResult& r, const MeshIndex& skin_index, int threads) {
+  const MeshIndex face_index(r.face);
+  auto& fs = r.face_to_skin;
+  fs.a_to_b = align::directed_distance(r.face.V, skin_index, false, threads);
+  const Topology topo = build_topology(r.face);
+  const ClosestPoints c = face_index.closest_points(r.skin.V, std::numeric_limits<double>::infinity(), threads);
+  double sum = 0, outer_sum = 0, sq = 0, max = 0;
+  int outer_count = 0;
+  for (int v = 0; v < r.skin.num_vertices(); ++v) {
+    const double d = c.distance[v];
+    sum += d;
+    sq += d * d;
+    max = std::max(max, d);
+    if (!r.outer_skin.outer.empty() && !r.outer_skin.outer[static_cast<size_t>(v)]) continue;
+    // On the boundary when every corner with weight lies on the boundary.
+    bool on_boundary = true;
+    for (int k = 0; k < 3; ++k)
+      if (c.bary(v, k) > 1e-9 && !topo.vertex_is_boundary[r.face.F(c.face[v], k)]) on_boundary = false;
+    if (on_boundary) continue;
+    outer_sum += d;
+    ++outer_count;
+  }
+  const int ns = r.skin.num_vertices();
+  fs.b_to_a.count = ns;
+  fs.b_to_a.sum = sum;
+  fs.b_to_a.mean = sum / ns;
+  fs.b_to_a.rms = std::sqrt(sq / ns);
+  fs.b_to_a.max = max;
+  const auto& a = fs.a_to_b;
+  fs.isd = (a.sum + sum) / (a.count + ns);
+  fs.rms = std::sqrt((a.rms * a.rms * a.count + sq) / (a.count + ns));
+  fs.hausdorff = std::max(a.max, max);
+  r.outer_skin_compared = outer_count;
+  r.outer_skin_to_face_mean = outer_count ? outer_sum / outer_count : 0.0;
+  r.outer_isd = (a.sum + outer_sum) / (a.count + outer_count);
 }
 
 }  // namespace
@@ -87,11 +129,38 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
   if (r.exosurface.num_faces() == 0) throw ProcessingError("the skull exosurface is empty (everything discarded?)");
   timer.stop();
 
-  timer.start("face mesh");
+  timer.start("outer skin");
+  {
+    // Tissue threshold between the skin iso-value and the soft-tissue mode
+    // (shared CT: 550.5 and ≈ 1075 give ≈ 810, where foam and cloth fall out).
+    double soft = r.histogram.soft_tissue_mode;
+    if (!need_histogram) {
+      try {
+        soft = estimate_iso_values(volume).soft_tissue_mode;
+      } catch (const ProcessingError&) {
+        soft = r.skin_iso;  // no soft-tissue mode (not a CT): the skin iso-value itself
+      }
+    }
+    OuterSkinOptions oo = options.outer_skin;
+    oo.threshold = 0.5 * (r.skin_iso + std::min(std::max(r.skin_iso, soft), r.bone_iso));
+    r.outer_skin = outer_skin(volume, r.skin, oo);
+  }
+  timer.stop();
+
+  std::vector<std::uint8_t> flags = interpolate;
   if (face) {
+    timer.start("face mesh");
     r.face = *face;
     r.face_given = true;
+  } else if (options.generic_head) {
+    timer.start("face fit");
+    CtFaceFitOptions fo = options.face_fit;
+    if (!fo.reporter) fo.reporter = options.reporter;
+    r.face_fit = fit_face_to_skin(r.skin, r.outer_skin.outer, *options.generic_head, fo);
+    r.face = r.face_fit->face;
+    if (flags.empty()) flags = r.face_fit->interpolate;
   } else {
+    timer.start("face mesh");
     std::array<int, 3> f{};
     for (int a = 0; a < 3; ++a)
       f[a] = std::max(1, static_cast<int>(std::lround(options.default_face_spacing / volume.spacing[a])));
@@ -99,10 +168,31 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
   }
   timer.stop();
 
+  timer.start("face to skin distance");
+  {
+    const MeshIndex skin_index(r.skin);
+    if (r.face_fit && options.snap_face_to_skin) {
+      measure_face_to_skin(r, skin_index, options.threads);
+      r.outer_isd_before_snap = r.outer_isd;
+      r.face_to_skin_mean_before_snap = r.face_to_skin.a_to_b.mean;
+      align::ClosestPointDeformOptions so = options.snap;
+      if (so.threads == 0) so.threads = options.threads;
+      r.snap = align::closest_point_deform(r.face, skin_index, so);
+      r.face.V = r.snap->V;
+      r.face.N.resize(0, 3);
+      for (FaceLandmark& lm : r.face_fit->landmarks) {
+        lm.position.setZero();
+        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
+      }
+    }
+    measure_face_to_skin(r, skin_index, options.threads);
+  }
+  timer.stop();
+
   timer.start("skin thickness");
   SkinThicknessOptions to = options.thickness;
   if (to.threads == 0) to.threads = options.threads;
-  r.thickness = skin_thickness(r.face, r.exosurface, interpolate, to);
+  r.thickness = skin_thickness(r.face, r.exosurface, flags, to);
   timer.stop();
 
   timer.start("prisms");
@@ -123,6 +213,16 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
   if (r.prism_faces.empty()) throw ProcessingError("no face triangle lies over measured skull: no prisms to build");
   r.prisms = build_prisms(r.prism_surface, r.thickness.thickness, r.thickness.normals, options.prisms);
   timer.stop();
+  if (r.face_fit)
+    for (const FaceLandmark& lm : r.face_fit->landmarks)
+    {
+      LandmarkThickness t;
+      t.name = lm.name;
+      t.thickness = value_at(r.face, r.thickness.thickness, lm);
+      for (int k = 0; k < 3; ++k)
+        if (r.thickness.source[r.face.F(lm.face, k)] == ThicknessSource::Measured) ++t.measured_corners;
+      r.landmark_thickness.push_back(t);
+    }
   return r;
 }
 

@@ -5,9 +5,14 @@
 // fill → exosurface → skin thickness of the face mesh → prismatic elements
 // with automatic repair of inverted ones.
 //
-// The face mesh is given by the caller (e.g. the generic head fitted to the
-// CT skin). Without one, the skin isosurface of the volume block-averaged to
-// `default_face_spacing` is used (one vertex per few millimetres).
+// The face mesh is, in this order of preference: the one given by the caller
+// (in the volume's coordinates); the generic head fitted to the CT skin
+// isosurface (ct_face_fit.h) when `generic_head` is set, with its eye,
+// nostril and lower-jaw regions flagged for interpolation and its named
+// landmarks carried to the face mesh; else the skin isosurface of the volume
+// block-averaged to `default_face_spacing` (one vertex per few millimetres).
+// The face mesh's distance to the skin isosurface (ISD, seed 002 §4.5) is
+// measured in every case.
 #include <array>
 #include <cmath>
 #include <limits>
@@ -16,6 +21,10 @@
 #include <utility>
 #include <vector>
 
+#include "headforge/align/closest_point_deform.h"
+#include "headforge/align/surface_distance.h"
+#include "headforge/anatomy/ct_face_fit.h"
+#include "headforge/anatomy/head_mask.h"
 #include "headforge/anatomy/iso_values.h"
 #include "headforge/anatomy/range_map.h"
 #include "headforge/anatomy/skin_thickness.h"
@@ -56,11 +65,38 @@ struct CtAnatomyOptions {
   /// including those whose thickness was only interpolated across missing
   /// bone (neck, the discarded back of the head).
   bool prisms_over_measured_only = true;
+  /// The generic head to fit to the CT skin as the face mesh when no face
+  /// is given (null: the block-averaged skin isosurface below).
+  const generic::GenericHead* generic_head = nullptr;
+  CtFaceFitOptions face_fit;
+  /// After the fit, move the face mesh's vertices onto the skin surface by
+  /// the closest-point deformation of seed 002 §4.4 (align/closest_point_deform.h),
+  /// within `snap.max_distance` and where the skin faces the same way.
+  bool snap_face_to_skin = true;
+  align::ClosestPointDeformOptions snap = [] {
+    align::ClosestPointDeformOptions o;
+    o.max_distance = 8.0;  // mm: the fit's typical residual is a few millimetres
+    o.min_normal_cosine = 0.5;
+    o.smoothing_iterations = 2;  // removes single vertices snapped to another sheet
+    return o;
+  }();
+  /// Outer skin selection (the threshold is set from the iso-values).
+  OuterSkinOptions outer_skin;
   /// Voxel size (mm) of the block-averaged volume whose skin isosurface is
-  /// the face mesh when none is given.
+  /// the face mesh when neither a face nor a generic head is given.
   double default_face_spacing = 4.0;
   int threads = 0;
   Reporter* reporter = nullptr;
+};
+
+/// Thickness at a named landmark: the barycentric interpolation of the
+/// values at the corners of its face-mesh triangle.
+struct LandmarkThickness {
+  std::string name;
+  double thickness = 0.0;  ///< mm
+  /// Corners of the landmark's triangle whose value was measured by a ray
+  /// (3: measured; 0: interpolated, e.g. in a flagged region).
+  int measured_corners = 0;
 };
 
 struct CtAnatomyResult {
@@ -68,6 +104,26 @@ struct CtAnatomyResult {
   double skin_iso = 0, bone_iso = 0;
   TriMesh skin, skull, exosurface, face;
   bool face_given = false;
+  /// The generic head fitted to the skin, when it gave the face mesh.
+  std::optional<CtFaceFitResult> face_fit;
+  /// The closest-point snap of the fitted face (when done), and the face
+  /// mesh's ISD over the outer skin before it.
+  std::optional<align::ClosestPointDeformResult> snap;
+  double outer_isd_before_snap = 0.0, face_to_skin_mean_before_snap = 0.0;
+  /// Face mesh against the skin isosurface (ISD and both directions).
+  align::SurfaceDistanceResult face_to_skin;
+  /// The outer skin (head_mask.h): skin vertices of the head's outside
+  /// surface, without cavity walls and support.
+  OuterSkinResult outer_skin;
+  /// ISD over the outer skin: the face mesh's vertices to the skin surface
+  /// and the outer skin vertices whose closest face-mesh point is not on the
+  /// face mesh's boundary (the neck cut) to the face mesh, (d1 + d2)/(n1 + n2).
+  double outer_isd = 0.0, outer_skin_to_face_mean = 0.0;
+  int outer_skin_compared = 0;
+  /// Thickness at the face fit's named landmarks (as measured and
+  /// interpolated, before prism repair), in
+  /// the order of face_fit->landmarks.
+  std::vector<LandmarkThickness> landmark_thickness;
   SkullAxis axis;
   RangeMap range_map;
   FaceMasks masks;
@@ -86,7 +142,7 @@ struct CtAnatomyResult {
 
 /// Runs the pipeline. `face` may be null (see the file comment); `interpolate`
 /// flags face vertices whose thickness is interpolated instead of measured
-/// (empty: none). Throws InvalidInput for an invalid volume or masks of the
+/// (empty: none, or the fitted generic head's regions). Throws InvalidInput for an invalid volume or masks of the
 /// wrong size, ProcessingError when a surface comes out empty.
 CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face,
                                  const std::vector<std::uint8_t>& interpolate = {},

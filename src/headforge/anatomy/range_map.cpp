@@ -162,7 +162,10 @@ RangeMap cylindrical_range_map(const TriMesh& skull, const CylinderFrame& frame,
   if (!(map.top > map.bottom)) throw InvalidInput("range map: the top must lie above the bottom");
 
   auto t0 = Clock::now();
-  const MeshIndex index(skull);
+  // Rays only: the closest-point BVH is never built.
+  MeshIndexOptions index_options;
+  index_options.lazy_closest_point = true;
+  const MeshIndex index(skull, index_options);
   index.prepare_ray_queries();
   map.build_seconds = seconds_since(t0);
   report_progress(options.reporter, "range map", 0.5);

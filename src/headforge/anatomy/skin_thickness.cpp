@@ -107,7 +107,9 @@ SkinThicknessResult skin_thickness(const TriMesh& face, const TriMesh& exosurfac
   SkinThicknessResult result;
   result.normals = vertex_normals(face, NormalWeighting::Angle);
   const auto t0 = std::chrono::steady_clock::now();
-  const MeshIndex index(exosurface.V, exosurface.F);
+  MeshIndexOptions index_options;  // rays only: no closest-point BVH
+  index_options.lazy_closest_point = true;
+  const MeshIndex index(exosurface.V, exosurface.F, index_options);
   RaySegment segment;
   segment.tnear = 0.0;
   segment.tfar = options.max_thickness;
