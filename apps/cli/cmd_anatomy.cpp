@@ -26,7 +26,7 @@ namespace {
 
 struct AnatomyArgs {
   std::string volume, output, face, generic, fillmask, discardmask;
-  bool isosurface_face = false;
+  bool isosurface_face = false, no_snap = false;
   int face_levels = 2;
   double skin_iso = std::nan(""), bone_iso = std::nan("");
   int rows = 128, columns = 256;
@@ -70,6 +70,7 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
   sub->add_option("--face-levels", a->face_levels, "Hierarchy level of the fitted generic head used as the face mesh")
       ->check(CLI::Range(0, 3))
       ->capture_default_str();
+  sub->add_flag("--no-snap", a->no_snap, "Keep the fitted face mesh off the skin (no closest-point snap)");
   sub->add_flag("--isosurface-face", a->isosurface_face,
                 "Use the skin isosurface at 4 mm voxels as the face mesh instead of the fitted generic head");
   sub->add_option("--skin-iso", a->skin_iso, "Skin iso-value (default: from the histogram)");
@@ -97,6 +98,7 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
         head = a->generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a->generic);
         o.generic_head = &*head;
         o.face_fit.levels = a->face_levels;
+        o.snap_face_to_skin = !a->no_snap;
       }
       const anatomy::CtAnatomyResult r = anatomy::build_ct_anatomy(volume, face ? &*face : nullptr, {}, o);
 
@@ -165,6 +167,10 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                               {"outer_skin_isd_before_snap", r.outer_isd_before_snap},
                               {"face_to_skin_mean_before_snap", r.face_to_skin_mean_before_snap},
                               {"snapped_vertices", r.snap ? r.snap->num_moved : 0},
+                              {"folded_vertices_before_unfold", r.unfold.folded_before},
+                              {"folded_vertices_after_unfold", r.unfold.folded_after},
+                              {"unfold_vertices_moved", r.unfold.vertices_moved},
+                              {"unfold_max_move", r.unfold.max_move},
                               {"outer_skin_to_face_mean", r.outer_skin_to_face_mean},
                               {"outer_skin_vertices", r.outer_skin.outer_count},
                               {"outer_skin_vertices_compared", r.outer_skin_compared},
@@ -220,6 +226,8 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                            {"cast_seconds", t.cast_seconds}};
       j["prisms"] = {{"count", r.prisms.prisms.num_prisms()},
                      {"inverted_before", r.prisms.inverted_before},
+                     {"directions_turned", r.prisms.directions_turned},
+                     {"inverted_after_turning", r.prisms.inverted_after_turning},
                      {"inverted_after_smoothing", r.prisms.inverted_after_smoothing},
                      {"inverted_after", r.prisms.inverted_after},
                      {"degenerate_outer_triangles", r.prisms.degenerate_outer},

@@ -92,8 +92,10 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   EXPECT_GT(r.thickness.median, 3.0);
   EXPECT_LT(r.thickness.median, 15.0);
   EXPECT_GT(r.thickness.measured, 3000);
-  // The automatic repair removes at least 90% of the inverted prisms.
-  EXPECT_LE(r.prisms.inverted_after, r.prisms.inverted_before / 10);
+  // The automatic repair removes at least 98% of the inverted prisms
+  // (measured: 7,184 -> 44, the rest over folds the unfolding left).
+  EXPECT_LE(r.prisms.inverted_after, r.prisms.inverted_before / 50);
+  EXPECT_LT(r.unfold.folded_after, r.unfold.folded_before / 10);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
+#include "headforge/core/topology.h"
 #include "headforge/io/vtu.h"
 #include "helpers.h"
 
@@ -67,28 +68,64 @@ TEST(Prisms, DetectsAndRepairsAConstructedInversion) {
   EXPECT_LE(r.vertices_changed, 19);  // the tilted vertex, its ring, and the ring around the inverted wedges
 }
 
-TEST(Prisms, LastResortFixesAWedgeSmoothingCannot) {
+TEST(Prisms, DirectionBehindItsTrianglesIsTurnedFirst) {
   // A vertex whose offset direction points back through its own triangles
-  // (below the sheet): every wedge around it has negative outer Jacobians,
-  // and no position of the inner corners can fix that. With no smoothing
-  // rounds allowed, only the last resort (turn towards the triangle normals,
-  // shrink) runs.
+  // (below the sheet): every wedge around it has negative outer Jacobians
+  // whatever the thickness or the inner corners. The first step turns it to
+  // the outer side of its fan; no thickness changes.
   const TriMesh m = sheet(11);
   RowMatX3d d = vertex_normals(m);
   const int v = 5 * 11 + 5;
   d.row(v) = -d.row(v);
+  const Eigen::VectorXd t = Eigen::VectorXd::Constant(m.num_vertices(), 3.0);
+  const PrismRepairResult r = build_prisms(m, t, d);
+  EXPECT_GT(r.inverted_before, 0);
+  EXPECT_EQ(r.directions_turned, 1);
+  EXPECT_EQ(r.inverted_after_turning, 0);
+  EXPECT_EQ(r.inverted_after, 0);
+  EXPECT_EQ(r.vertices_changed, 1);
+  EXPECT_EQ(r.max_thickness_change, 0.0);
+}
+
+TEST(Prisms, LastResortFixesWhatSmoothingIsNotAllowedTo) {
+  // The tilted direction of the constructed inversion above, with no
+  // smoothing rounds: only the last resort (a direction on the outer side
+  // of the fan, shrinking thickness) runs, and only at the corners of the
+  // inverted wedges (the vertex and its one-ring).
+  const TriMesh m = sheet(11);
+  RowMatX3d d = vertex_normals(m);
+  const int v = 5 * 11 + 5;
+  d.row(v) = (Eigen::Vector3d(1.0, 0.0, 0.12)).normalized().transpose();
   const Eigen::VectorXd t = Eigen::VectorXd::Constant(m.num_vertices(), 3.0);
   PrismRepairOptions o;
   o.max_iterations = 0;
   const PrismRepairResult r = build_prisms(m, t, d, o);
   EXPECT_GT(r.inverted_before, 0);
   EXPECT_EQ(r.inverted_after_smoothing, r.inverted_before);
+  EXPECT_GT(r.shrink_rounds, 0);
   EXPECT_EQ(r.inverted_after, 0);
   EXPECT_TRUE(inverted_prisms(r.prisms).empty());
-  EXPECT_GT(r.shrink_rounds, 0);
-  // Only the corners of the inverted wedges change: the vertex and its ring.
   EXPECT_LE(r.vertices_changed, 7);
   EXPECT_GT(r.max_thickness_change, 0.0);
+}
+
+TEST(Unfold, SmoothsAFoldedFanFlat) {
+  // Push an interior vertex of a planar grid past its right neighbour: the
+  // triangles on that side flip, and no direction lies on the outer side of
+  // its whole fan.
+  TriMesh m = test::grid(9);
+  const int v = 4 * 9 + 4;
+  m.V(v, 0) += 1.6 / 8.0;
+  Eigen::Vector3d d;
+  const Topology topo = build_topology(m);
+  EXPECT_FALSE(fan_direction(face_normals(m), topo.vertex_face_offsets, topo.vertex_faces, v, d));
+  const UnfoldResult r = unfold_surface(m);
+  EXPECT_GT(r.folded_before, 0);
+  EXPECT_EQ(r.folded_after, 0);
+  EXPECT_GT(r.vertices_moved, 0);
+  EXPECT_TRUE(fan_direction(face_normals(m), topo.vertex_face_offsets, topo.vertex_faces, v, d));
+  // A flat grid unfolds in its plane: d is its normal.
+  EXPECT_NEAR(std::abs(d.z()), 1.0, 1e-9);
 }
 
 TEST(Prisms, ZeroThicknessIsFlat) {

@@ -185,6 +185,16 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
         for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
       }
     }
+    if (r.face_fit) {
+      // The fitted mesh folds where details or the snap put neighbouring
+      // vertices on the same sheet from both sides of a crease; wedges over
+      // a folded fan cannot all be valid.
+      r.unfold = unfold_surface(r.face);
+      for (FaceLandmark& lm : r.face_fit->landmarks) {
+        lm.position.setZero();
+        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
+      }
+    }
     measure_face_to_skin(r, skin_index, options.threads);
   }
   timer.stop();

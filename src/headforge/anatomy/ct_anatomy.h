@@ -110,6 +110,8 @@ struct CtAnatomyResult {
   /// mesh's ISD over the outer skin before it.
   std::optional<align::ClosestPointDeformResult> snap;
   double outer_isd_before_snap = 0.0, face_to_skin_mean_before_snap = 0.0;
+  /// Unfolding of the snapped face mesh (soft_tissue.h).
+  UnfoldResult unfold;
   /// Face mesh against the skin isosurface (ISD and both directions).
   align::SurfaceDistanceResult face_to_skin;
   /// The outer skin (head_mask.h): skin vertices of the head's outside

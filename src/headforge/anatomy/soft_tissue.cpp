@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "headforge/core/errors.h"
@@ -46,6 +47,81 @@ std::vector<int> inverted_prisms(const PrismMesh& prisms) {
   return out;
 }
 
+bool fan_direction(const RowMatX3d& fn, const std::vector<int>& offsets, const std::vector<int>& faces, int v,
+                   Eigen::Vector3d& d, double margin) {
+  const int b = offsets[static_cast<size_t>(v)], e = offsets[static_cast<size_t>(v) + 1];
+  d.setZero();
+  for (int i = b; i < e; ++i) d += fn.row(faces[static_cast<size_t>(i)]).transpose();
+  if (!(d.norm() > 0)) d = fn.row(faces[static_cast<size_t>(b)]).transpose();
+  if (!(d.norm() > 0)) return false;
+  d.normalize();
+  for (int pass = 0; pass < 1000; ++pass) {
+    int worst = -1;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (int i = b; i < e; ++i) {
+      const int f = faces[static_cast<size_t>(i)];
+      if (!(fn.row(f).squaredNorm() > 0)) continue;  // a degenerate triangle has no side
+      const double c = fn.row(f).dot(d);
+      if (c < lowest) {
+        lowest = c;
+        worst = f;
+      }
+    }
+    if (worst < 0) return false;
+    if (lowest >= margin) return true;
+    d += fn.row(worst).transpose();
+    if (!(d.norm() > 0)) return false;
+    d.normalize();
+  }
+  return false;
+}
+
+UnfoldResult unfold_surface(TriMesh& face, int max_iterations) {
+  UnfoldResult r;
+  const int n = face.num_vertices();
+  const Topology topo = build_topology(face);
+  const RowMatX3d V0 = face.V;
+  const auto folded_vertices = [&] {
+    const RowMatX3d fn = face_normals(face);
+    std::vector<int> out;
+    Eigen::Vector3d d;
+    for (int v = 0; v < n; ++v)
+      if (topo.vertex_face_offsets[v + 1] > topo.vertex_face_offsets[v] &&
+          !fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d))
+        out.push_back(v);
+    return out;
+  };
+  std::vector<int> folded = folded_vertices();
+  r.folded_before = static_cast<int>(folded.size());
+  std::vector<char> moved(n, 0);
+  for (int it = 0; it < max_iterations && !folded.empty(); ++it) {
+    std::vector<char> active(n, 0);
+    for (int v : folded) {
+      active[v] = 1;
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) active[*p] = 1;
+    }
+    const RowMatX3d V = face.V;
+    for (int v = 0; v < n; ++v) {
+      if (!active[v] || topo.valence(v) == 0 || topo.vertex_is_boundary[v]) continue;
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) mean += V.row(*p);
+      mean /= topo.valence(v);
+      face.V.row(v) = 0.5 * V.row(v) + 0.5 * mean;
+      moved[v] = 1;
+    }
+    folded = folded_vertices();
+    r.iterations = it + 1;
+  }
+  r.folded_after = static_cast<int>(folded.size());
+  for (int v = 0; v < n; ++v)
+    if (moved[v]) {
+      ++r.vertices_moved;
+      r.max_move = std::max(r.max_move, (face.V.row(v) - V0.row(v)).norm());
+    }
+  if (r.vertices_moved) face.N.resize(0, 3);
+  return r;
+}
+
 PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thickness,
                                const RowMatX3d& outward_directions, const PrismRepairOptions& options) {
   PrismRepairResult r;
@@ -59,7 +135,24 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
   const int n = face.num_vertices();
   const Topology topo = build_topology(face);
   std::vector<char> changed(n, 0);
-  std::vector<int> inverted = r.inverted_before_list;
+  const RowMatX3d fn = face_normals(face);
+  // Directions behind one of their own triangles invert that wedge whatever
+  // the thickness: turn them to the outer side of their fan first.
+  for (int v = 0; v < n; ++v) {
+    bool behind = false;
+    for (int i = topo.vertex_face_offsets[v]; i < topo.vertex_face_offsets[v + 1]; ++i)
+      if (fn.row(topo.vertex_faces[i]).dot(r.directions.row(v)) <= 0) behind = true;
+    if (!behind) continue;
+    Eigen::Vector3d d;
+    if (fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d)) {
+      r.directions.row(v) = d.transpose();
+      changed[v] = 1;
+      ++r.directions_turned;
+    }
+  }
+  r.prisms = make_prisms(face, r.thickness, r.directions);
+  std::vector<int> inverted = inverted_prisms(r.prisms);
+  r.inverted_after_turning = static_cast<int>(inverted.size());
   // Laplacian smoothing of the inner surface around the inverted wedges
   // untangles its folds; the direction and thickness of a vertex follow from
   // its inner corner (d = (o − i)/|o − i|, t = |o − i|). The smoothed
@@ -104,10 +197,6 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
   // fan that is not folded onto itself; a thin wedge then has inner
   // Jacobians close to the outer ones.
   if (!inverted.empty()) {
-    const RowMatX3d fn = face_normals(face);
-    RowMatX3d mean_normal = RowMatX3d::Zero(n, 3);
-    for (int f = 0; f < face.num_faces(); ++f)
-      for (int k = 0; k < 3; ++k) mean_normal.row(face.F(f, k)) += fn.row(f);
     for (int f = 0; f < face.num_faces(); ++f)
       if (!(fn.row(f).squaredNorm() > 0)) ++r.degenerate_outer;
     std::vector<char> shrunk(n, 0);
@@ -117,12 +206,8 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
         for (int k = 0; k < 3; ++k) active[face.F(w, k)] = 1;
       for (int v = 0; v < n; ++v) {
         if (!active[v]) continue;
-        const double len = mean_normal.row(v).norm();
-        if (len > 0) {
-          const Eigen::Vector3d d =
-              0.5 * r.directions.row(v).transpose() + 0.5 * mean_normal.row(v).transpose() / len;
-          if (d.norm() > 0) r.directions.row(v) = d.normalized().transpose();
-        }
+        Eigen::Vector3d d;
+        if (fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d)) r.directions.row(v) = d.transpose();
         r.thickness[v] *= options.shrink;
         changed[v] = 1;
         shrunk[v] = 1;
