@@ -121,6 +121,27 @@ TEST(ScanSim, TruthRecordsGiveTheSampledSurfacePoint) {
   EXPECT_EQ(outliers, 100);
 }
 
+TEST(ScanSim, MisregistrationIsOneRigidMotionPerView) {
+  const TriMesh m = sphere(2);
+  ScanOptions o = basic(3000);
+  o.misregistration_deg = 0.5;
+  o.misregistration = 0.002;  // of the diagonal (≈ 346): 0.69
+  const ScanResult r = simulate_scan(m, o);
+  ASSERT_EQ(r.view_motion.size(), o.views.size());
+  const Eigen::Vector3d c = bounding_box(m.V).center();
+  for (const Eigen::Isometry3d& M : r.view_motion) {
+    // Rotation of 0.5° and a shift of 0.69 at the box centre.
+    EXPECT_NEAR(Eigen::AngleAxisd(M.linear()).angle() * 180.0 / M_PI, 0.5, 1e-9);
+    EXPECT_NEAR((M * c - c).norm(), 0.002 * r.diagonal, 1e-9);
+  }
+  // Without noise every point is its view's motion applied to the clean sample.
+  for (int i = 0; i < r.cloud.size(); ++i) {
+    ASSERT_GE(r.view[i], 0);
+    const Eigen::Vector3d expect = r.view_motion[static_cast<size_t>(r.view[i])] * Eigen::Vector3d(r.clean.row(i));
+    EXPECT_LT((expect - r.cloud.P.row(i).transpose()).norm(), 1e-9);
+  }
+}
+
 TEST(ScanSim, SameSeedSameScanOtherSeedOtherScan) {
   const TriMesh m = sphere(2);
   ScanOptions o = basic(3000);
