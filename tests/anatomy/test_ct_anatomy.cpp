@@ -93,7 +93,7 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   EXPECT_LT(r.thickness.median, 15.0);
   EXPECT_GT(r.thickness.measured, 3000);
   // The automatic repair removes at least 98% of the inverted prisms
-  // (measured: 7,184 -> 44, the rest over folds the unfolding left).
+  // (measured: 7,182 -> 18, the rest over folds the unfolding left).
   EXPECT_LE(r.prisms.inverted_after, r.prisms.inverted_before / 50);
   EXPECT_LT(r.unfold.folded_after, r.unfold.folded_before / 10);
 }

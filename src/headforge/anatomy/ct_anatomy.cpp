@@ -177,6 +177,8 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
       r.face_to_skin_mean_before_snap = r.face_to_skin.a_to_b.mean;
       align::ClosestPointDeformOptions so = options.snap;
       if (so.threads == 0) so.threads = options.threads;
+      timer.stop();
+      timer.start("snap and unfold");
       r.snap = align::closest_point_deform(r.face, skin_index, so);
       r.face.V = r.snap->V;
       r.face.N.resize(0, 3);
@@ -194,6 +196,10 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
         lm.position.setZero();
         for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
       }
+    }
+    if (r.face_fit && options.snap_face_to_skin) {
+      timer.stop();
+      timer.start("face to skin distance");
     }
     measure_face_to_skin(r, skin_index, options.threads);
   }

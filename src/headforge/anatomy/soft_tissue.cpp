@@ -81,38 +81,53 @@ UnfoldResult unfold_surface(TriMesh& face, int max_iterations) {
   const int n = face.num_vertices();
   const Topology topo = build_topology(face);
   const RowMatX3d V0 = face.V;
-  const auto folded_vertices = [&] {
+  // Fans change only where a vertex or a ring neighbour moved: re-test those.
+  std::vector<char> folded(n, 0);
+  const auto test = [&](const std::vector<int>& vertices) {
     const RowMatX3d fn = face_normals(face);
-    std::vector<int> out;
     Eigen::Vector3d d;
-    for (int v = 0; v < n; ++v)
-      if (topo.vertex_face_offsets[v + 1] > topo.vertex_face_offsets[v] &&
-          !fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d))
-        out.push_back(v);
-    return out;
+    for (int v : vertices)
+      folded[v] = topo.vertex_face_offsets[v + 1] > topo.vertex_face_offsets[v] &&
+                  !fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d);
   };
-  std::vector<int> folded = folded_vertices();
-  r.folded_before = static_cast<int>(folded.size());
+  std::vector<int> all(n);
+  for (int v = 0; v < n; ++v) all[v] = v;
+  test(all);
+  const auto count = [&] {
+    int c = 0;
+    for (char f : folded) c += f ? 1 : 0;
+    return c;
+  };
+  r.folded_before = count();
   std::vector<char> moved(n, 0);
-  for (int it = 0; it < max_iterations && !folded.empty(); ++it) {
+  for (int it = 0; it < max_iterations && count() > 0; ++it) {
     std::vector<char> active(n, 0);
-    for (int v : folded) {
-      active[v] = 1;
-      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) active[*p] = 1;
-    }
+    for (int v = 0; v < n; ++v)
+      if (folded[v]) {
+        active[v] = 1;
+        for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) active[*p] = 1;
+      }
     const RowMatX3d V = face.V;
+    std::vector<char> retest(n, 0);
     for (int v = 0; v < n; ++v) {
-      if (!active[v] || topo.valence(v) == 0 || topo.vertex_is_boundary[v]) continue;
+      if (!active[v] || topo.valence(v) == 0) continue;
+      // Boundary vertices too: a fold at the neck cut or an eye opening is
+      // smoothed like any other (the boundary shrinks a little there).
       Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
       for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) mean += V.row(*p);
       mean /= topo.valence(v);
       face.V.row(v) = 0.5 * V.row(v) + 0.5 * mean;
       moved[v] = 1;
+      retest[v] = 1;
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) retest[*p] = 1;
     }
-    folded = folded_vertices();
+    std::vector<int> again;
+    for (int v = 0; v < n; ++v)
+      if (retest[v]) again.push_back(v);
+    test(again);
     r.iterations = it + 1;
   }
-  r.folded_after = static_cast<int>(folded.size());
+  r.folded_after = count();
   for (int v = 0; v < n; ++v)
     if (moved[v]) {
       ++r.vertices_moved;
