@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/topology.h"
 #include "headforge/io/vtu.h"
 
@@ -45,6 +47,96 @@ std::vector<int> inverted_prisms(const PrismMesh& prisms) {
   return out;
 }
 
+bool fan_direction(const RowMatX3d& fn, const std::vector<int>& offsets, const std::vector<int>& faces, int v,
+                   Eigen::Vector3d& d, double margin) {
+  const int b = offsets[static_cast<size_t>(v)], e = offsets[static_cast<size_t>(v) + 1];
+  d.setZero();
+  for (int i = b; i < e; ++i) d += fn.row(faces[static_cast<size_t>(i)]).transpose();
+  if (!(d.norm() > 0)) d = fn.row(faces[static_cast<size_t>(b)]).transpose();
+  if (!(d.norm() > 0)) return false;
+  d.normalize();
+  for (int pass = 0; pass < 1000; ++pass) {
+    int worst = -1;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (int i = b; i < e; ++i) {
+      const int f = faces[static_cast<size_t>(i)];
+      if (!(fn.row(f).squaredNorm() > 0)) continue;  // a degenerate triangle has no side
+      const double c = fn.row(f).dot(d);
+      if (c < lowest) {
+        lowest = c;
+        worst = f;
+      }
+    }
+    if (worst < 0) return false;
+    if (lowest >= margin) return true;
+    d += fn.row(worst).transpose();
+    if (!(d.norm() > 0)) return false;
+    d.normalize();
+  }
+  return false;
+}
+
+UnfoldResult unfold_surface(TriMesh& face, int max_iterations) {
+  UnfoldResult r;
+  const int n = face.num_vertices();
+  const Topology topo = build_topology(face);
+  const RowMatX3d V0 = face.V;
+  // Fans change only where a vertex or a ring neighbour moved: re-test those.
+  std::vector<char> folded(n, 0);
+  const auto test = [&](const std::vector<int>& vertices) {
+    const RowMatX3d fn = face_normals(face);
+    Eigen::Vector3d d;
+    for (int v : vertices)
+      folded[v] = topo.vertex_face_offsets[v + 1] > topo.vertex_face_offsets[v] &&
+                  !fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d);
+  };
+  std::vector<int> all(n);
+  for (int v = 0; v < n; ++v) all[v] = v;
+  test(all);
+  const auto count = [&] {
+    int c = 0;
+    for (char f : folded) c += f ? 1 : 0;
+    return c;
+  };
+  r.folded_before = count();
+  std::vector<char> moved(n, 0);
+  for (int it = 0; it < max_iterations && count() > 0; ++it) {
+    std::vector<char> active(n, 0);
+    for (int v = 0; v < n; ++v)
+      if (folded[v]) {
+        active[v] = 1;
+        for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) active[*p] = 1;
+      }
+    const RowMatX3d V = face.V;
+    std::vector<char> retest(n, 0);
+    for (int v = 0; v < n; ++v) {
+      if (!active[v] || topo.valence(v) == 0) continue;
+      // Boundary vertices too: a fold at the neck cut or an eye opening is
+      // smoothed like any other (the boundary shrinks a little there).
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) mean += V.row(*p);
+      mean /= topo.valence(v);
+      face.V.row(v) = 0.5 * V.row(v) + 0.5 * mean;
+      moved[v] = 1;
+      retest[v] = 1;
+      for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) retest[*p] = 1;
+    }
+    std::vector<int> again;
+    for (int v = 0; v < n; ++v)
+      if (retest[v]) again.push_back(v);
+    test(again);
+    r.iterations = it + 1;
+  }
+  r.folded_after = count();
+  for (int v = 0; v < n; ++v)
+    if (moved[v]) {
+      ++r.vertices_moved;
+      r.max_move = std::max(r.max_move, (face.V.row(v) - V0.row(v)).norm());
+    }
+  if (r.vertices_moved) face.N.resize(0, 3);
+  return r;
+}
+
 PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thickness,
                                const RowMatX3d& outward_directions, const PrismRepairOptions& options) {
   PrismRepairResult r;
@@ -58,7 +150,24 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
   const int n = face.num_vertices();
   const Topology topo = build_topology(face);
   std::vector<char> changed(n, 0);
-  std::vector<int> inverted = r.inverted_before_list;
+  const RowMatX3d fn = face_normals(face);
+  // Directions behind one of their own triangles invert that wedge whatever
+  // the thickness: turn them to the outer side of their fan first.
+  for (int v = 0; v < n; ++v) {
+    bool behind = false;
+    for (int i = topo.vertex_face_offsets[v]; i < topo.vertex_face_offsets[v + 1]; ++i)
+      if (fn.row(topo.vertex_faces[i]).dot(r.directions.row(v)) <= 0) behind = true;
+    if (!behind) continue;
+    Eigen::Vector3d d;
+    if (fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d)) {
+      r.directions.row(v) = d.transpose();
+      changed[v] = 1;
+      ++r.directions_turned;
+    }
+  }
+  r.prisms = make_prisms(face, r.thickness, r.directions);
+  std::vector<int> inverted = inverted_prisms(r.prisms);
+  r.inverted_after_turning = static_cast<int>(inverted.size());
   // Laplacian smoothing of the inner surface around the inverted wedges
   // untangles its folds; the direction and thickness of a vertex follow from
   // its inner corner (d = (o − i)/|o − i|, t = |o − i|). The smoothed
@@ -95,14 +204,46 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
     inverted = inverted_prisms(r.prisms);
     r.iterations = it + 1;
   }
+  r.inverted_after_smoothing = static_cast<int>(inverted.size());
+
+  // Last resort at the corners of the wedges still inverted. A corner's
+  // outer Jacobian is positive when its direction lies on the outer side of
+  // the corner's triangles, which the mean of their unit normals does on any
+  // fan that is not folded onto itself; a thin wedge then has inner
+  // Jacobians close to the outer ones.
+  if (!inverted.empty()) {
+    for (int f = 0; f < face.num_faces(); ++f)
+      if (!(fn.row(f).squaredNorm() > 0)) ++r.degenerate_outer;
+    std::vector<char> shrunk(n, 0);
+    for (int round = 0; round < options.max_shrink_rounds && !inverted.empty(); ++round) {
+      std::vector<char> active(n, 0);
+      for (int w : inverted)
+        for (int k = 0; k < 3; ++k) active[face.F(w, k)] = 1;
+      for (int v = 0; v < n; ++v) {
+        if (!active[v]) continue;
+        Eigen::Vector3d d;
+        if (fan_direction(fn, topo.vertex_face_offsets, topo.vertex_faces, v, d)) r.directions.row(v) = d.transpose();
+        r.thickness[v] *= options.shrink;
+        changed[v] = 1;
+        shrunk[v] = 1;
+      }
+      r.prisms = make_prisms(face, r.thickness, r.directions);
+      inverted = inverted_prisms(r.prisms);
+      r.shrink_rounds = round + 1;
+    }
+    for (char c : shrunk) r.vertices_shrunk += c ? 1 : 0;
+  }
   r.inverted_after = static_cast<int>(inverted.size());
+  double change_sum = 0;
   for (int v = 0; v < n; ++v) {
     if (!changed[v]) continue;
     ++r.vertices_changed;
+    change_sum += std::abs(r.thickness[v] - thickness[v]);
     r.max_thickness_change = std::max(r.max_thickness_change, std::abs(r.thickness[v] - thickness[v]));
     const double c = std::clamp(r.directions.row(v).dot(outward_directions.row(v).normalized()), -1.0, 1.0);
     r.max_direction_change_degrees = std::max(r.max_direction_change_degrees, std::acos(c) * 180.0 / M_PI);
   }
+  if (r.vertices_changed) r.mean_thickness_change = change_sum / r.vertices_changed;
   return r;
 }
 

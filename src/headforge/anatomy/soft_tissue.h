@@ -17,7 +17,13 @@
 // it automatically by Laplacian smoothing of the inner surface, only around
 // the inverted elements (a neighbourhood that grows while some stay
 // inverted), until none is inverted; directions and thicknesses follow from
-// the smoothed inner corners.
+// the smoothed inner corners. Wedges the smoothing cannot untangle (sharp
+// folds of the face surface, where a vertex direction lies behind one of its
+// triangles) are fixed as a last resort at their own corners: the direction
+// becomes one on the outer side of all the corner's triangles (fan_direction)
+// and the thickness shrinks. Before any smoothing, every direction that lies
+// behind one of its vertex's triangles is replaced the same way (that alone
+// inverts a wedge whatever the thickness).
 #include <Eigen/Core>
 #include <vector>
 
@@ -50,6 +56,13 @@ struct PrismRepairOptions {
   /// Vertices within this many rings of an inverted wedge are smoothed
   /// (one more ring every 20 rounds while wedges stay inverted).
   int rings = 1;
+  /// Last resort, for wedges still inverted after smoothing: rounds in which
+  /// the corners of each such wedge turn their direction halfway towards the
+  /// mean unit normal of their outer triangles and shrink their thickness by
+  /// `shrink` (a thin wedge whose vertical edges lie on the outer side of all
+  /// its corner's triangles is valid). Only those corners change.
+  int max_shrink_rounds = 60;
+  double shrink = 0.85;
 };
 
 struct PrismRepairResult {
@@ -57,12 +70,42 @@ struct PrismRepairResult {
   Eigen::VectorXd thickness;   ///< after repair
   RowMatX3d directions;        ///< after repair (unit, outward)
   int inverted_before = 0, inverted_after = 0;
+  /// Directions turned to the outer side of their fan before smoothing, and
+  /// the wedges inverted after that.
+  int directions_turned = 0, inverted_after_turning = 0;
+  /// Still inverted after the smoothing rounds (before the last resort).
+  int inverted_after_smoothing = 0;
   std::vector<int> inverted_before_list;
-  int iterations = 0;
-  int vertices_changed = 0;
-  /// Largest change of a vertex's thickness (mesh units) and direction (degrees).
-  double max_thickness_change = 0, max_direction_change_degrees = 0;
+  /// Wedges whose outer (face) triangle has zero area: flat whatever the
+  /// thickness, counted in inverted_after when present.
+  int degenerate_outer = 0;
+  int iterations = 0, shrink_rounds = 0;
+  int vertices_changed = 0, vertices_shrunk = 0;
+  /// Largest and mean change of a changed vertex's thickness (mesh units),
+  /// largest change of a direction (degrees).
+  double max_thickness_change = 0, mean_thickness_change = 0, max_direction_change_degrees = 0;
 };
+
+/// A direction on the outer side of every triangle around vertex v (unit
+/// face normals `face_normals`): starting from their normalised sum, a
+/// perceptron pass adds the normal of the worst triangle until every
+/// n_f · d ≥ `margin` (at most 1000 passes). Returns false when none is found
+/// (the fan folds over itself); `d` is then the last iterate.
+bool fan_direction(const RowMatX3d& face_normals, const std::vector<int>& vertex_face_offsets,
+                   const std::vector<int>& vertex_faces, int v, Eigen::Vector3d& d, double margin = 1e-3);
+
+struct UnfoldResult {
+  int folded_before = 0, folded_after = 0;  ///< vertices whose fan has no outer direction
+  int vertices_moved = 0, iterations = 0;
+  double max_move = 0;  ///< mesh units
+};
+
+/// Unfolds a surface where it folds over itself (vertex fans with no
+/// direction on the outer side of all their triangles, e.g. spikes or
+/// creases left by fitting): Laplacian smoothing of those vertices and their
+/// one-rings, halfway to the ring mean per round, until no fan is folded or
+/// `max_iterations` rounds. Wedges over a folded fan cannot all be valid.
+UnfoldResult unfold_surface(TriMesh& face, int max_iterations = 50);
 
 /// Builds the wedges and repairs inverted ones (see the file comment).
 PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thickness,
