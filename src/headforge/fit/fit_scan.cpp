@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
+#include "headforge/core/topology.h"
 #include "headforge/core/point_index.h"
 #include "headforge/viz/colormap.h"
 #include "headforge/viz/render.h"
@@ -41,6 +43,78 @@ StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX
   return m;
 }
 
+// Refines the generic → scan affine map T of stage 1 by affine ICP: each
+// scan point kept by the planes is matched to its closest point on the
+// mapped mesh (triangle and barycentrics fixed), and the 12 unknowns of T
+// minimise Σ w [ (n·(T g − p))² + α |T g − p|² ] (g the generic-frame point,
+// n the mapped face normal: point-to-plane with a little point-to-point
+// that keeps the tangential directions determined), robust weights as in
+// global fitting. Silhouettes leave vertical squashes of 5–11% where the
+// scan has holes; the points remove them before any non-rigid stage.
+Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, const Eigen::Matrix4d& T0,
+                              double diag, int iterations, double point_share) {
+  Eigen::Matrix4d T = T0;
+  if (iterations <= 0 || points.rows() < 12) return T;
+  const Topology topo = build_topology(generic);
+  TriMesh mapped = generic;
+  mapped.N.resize(0, 3);
+  for (int iter = 0; iter < iterations; ++iter) {
+    mapped.V = (generic.V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose();
+    const MeshIndex index(mapped);
+    const ClosestPoints cp = index.closest_points(points);
+    const RowMatX3d FN = face_normals(mapped);
+    std::vector<double> d(cp.distance.data(), cp.distance.data() + cp.distance.size());
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    const double cutoff = std::max(0.01 * diag, 3.0 * d[d.size() / 2]);
+    const double tau = 0.002 * diag;
+    Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
+    Eigen::Matrix<double, 12, 1> b = Eigen::Matrix<double, 12, 1>::Zero();
+    int used = 0;
+    for (int p = 0; p < points.rows(); ++p) {
+      const int f = cp.face[p];
+      if (f < 0 || cp.distance[p] > cutoff) continue;
+      bool on_boundary = false;
+      for (int k = 0; k < 3; ++k)
+        if (topo.is_boundary_edge(topo.face_edges(f, k)) && cp.bary(p, (k + 2) % 3) < 1e-9) on_boundary = true;
+      if (on_boundary) continue;
+      const double w = cp.distance[p] > tau ? tau / cp.distance[p] : 1.0;
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) g += cp.bary(p, k) * generic.V.row(generic.F(f, k)).transpose();
+      const Eigen::Vector3d n = FN.row(f).transpose();
+      const Eigen::Vector3d x = points.row(p).transpose();
+      // Unknowns: rows of the 3×3 part (9), then t (3). (T g)_i = a_i·g + t_i.
+      Eigen::Matrix<double, 12, 1> J;
+      for (int i = 0; i < 3; ++i) {
+        J.segment<3>(3 * i) = n[i] * g;
+        J[9 + i] = n[i];
+      }
+      H += w * J * J.transpose();
+      b += w * J * n.dot(x);
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Matrix<double, 12, 1> Ji = Eigen::Matrix<double, 12, 1>::Zero();
+        Ji.segment<3>(3 * i) = g;
+        Ji[9 + i] = 1.0;
+        H += point_share * w * Ji * Ji.transpose();
+        b += point_share * w * Ji * x[i];
+      }
+      ++used;
+    }
+    if (used < 12) break;
+    const Eigen::Matrix<double, 12, 1> u = H.ldlt().solve(b);
+    if (!u.allFinite()) break;
+    Eigen::Matrix4d Tn = Eigen::Matrix4d::Identity();
+    for (int i = 0; i < 3; ++i) {
+      Tn.block<1, 3>(i, 0) = u.segment<3>(3 * i).transpose();
+      Tn(i, 3) = u[9 + i];
+    }
+    if (Tn.topLeftCorner<3, 3>().determinant() <= 0.0) break;
+    const double change = (Tn - T).topLeftCorner<3, 4>().norm();
+    T = Tn;
+    if (change < 1e-6 * std::max(1.0, T.norm())) break;
+  }
+  return T;
+}
+
 }  // namespace
 
 FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options) {
@@ -60,6 +134,20 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o1.clip_planes = model.clip_planes;
   if (!o1.reporter) o1.reporter = options.reporter;
   result.initial = align_silhouettes(model.control, scan, o1);
+  if (options.affine_icp_iterations > 0) {
+    // Points kept by the planes of the silhouette alignment, subsampled.
+    std::vector<int> idx;
+    for (int i = 0; i < scan.size(); ++i)
+      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
+    const size_t stride = std::max<size_t>(1, idx.size() / 20000);
+    RowMatX3d sub((idx.size() + stride - 1) / stride, 3);
+    for (Eigen::Index i = 0; i < sub.rows(); ++i) sub.row(i) = scan.P.row(idx[static_cast<size_t>(i) * stride]);
+    result.initial.transform = refine_affine(model.control, sub, result.initial.transform, diag,
+                                             options.affine_icp_iterations, options.affine_icp_point_share);
+    result.initial.final_scan_planes.clear();
+    for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
+    for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
+  }
   TriMesh current = model.control;
   current.N.resize(0, 3);
   current.V = (model.control.V * result.initial.transform.topLeftCorner<3, 3>().transpose()).rowwise() +

@@ -55,6 +55,11 @@ struct FitOptions {
   LocalAlignOptions local;
   GlobalFitOptions global;
   bool local_fitting = true;
+  /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
+  /// and the share α of the point-to-point residual next to the
+  /// point-to-plane one.
+  int affine_icp_iterations = 20;
+  double affine_icp_point_share = 0.1;
   /// Hierarchy levels (seed 000 §5; 0 skips the hierarchy).
   int levels = 3;
   /// Detail search: half-length along the normal as a fraction of the

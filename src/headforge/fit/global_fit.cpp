@@ -6,9 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
+#include "headforge/core/point_index.h"
 #include "headforge/core/topology.h"
 
 namespace headforge::fit {
@@ -61,6 +64,14 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
       throw InvalidInput("a binding edge refers to a vertex out of range (or joins a vertex to itself)");
   for (int v : o.constrained_vertices)
     if (v < 0 || v >= nv) throw InvalidInput("a constrained vertex index is out of range");
+  if (!(o.point_to_plane >= 0.0 && o.point_to_plane <= 1.0))
+    throw InvalidInput("the point-to-plane share must lie in [0, 1]");
+  if (!(o.mesh_to_scan >= 0.0 && o.landmark_weight >= 0.0 && o.mesh_to_scan_tangential > 0.0))
+    throw InvalidInput("the mesh-to-scan and landmark weights must be non-negative");
+  if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");
+  for (const SurfaceTarget& l : o.landmarks)
+    if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite())
+      throw InvalidInput("a landmark constraint names a face out of range or has non-finite coordinates");
 }
 
 }  // namespace
@@ -96,6 +107,17 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       std::max<size_t>(1, (candidates.size() + std::max(1, o.max_points) - 1) / std::max(1, o.max_points));
   RowMatX3d P((candidates.size() + stride - 1) / stride, 3);
   for (int i = 0; i < P.rows(); ++i) P.row(i) = scan.P.row(candidates[static_cast<size_t>(i) * stride]);
+  // Unit scan normals of the subsample, when the scan has usable ones.
+  RowMatX3d PN;
+  if (o.use_scan_normals && scan.has_normals()) {
+    PN.resize(P.rows(), 3);
+    for (int i = 0; i < P.rows(); ++i) {
+      const Eigen::RowVector3d n = scan.N.row(candidates[static_cast<size_t>(i) * stride]);
+      const double len = n.norm();
+      PN.row(i) = (std::isfinite(len) && len > 0.0) ? Eigen::RowVector3d(n / len) : Eigen::RowVector3d::Zero();
+    }
+  }
+  const double cos_max = std::cos(o.max_normal_angle_degrees * M_PI / 180.0);
   const int np = static_cast<int>(P.rows());
   const double diag = bounding_box(P).diagonal();
 
@@ -157,6 +179,8 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
   for (int f = 0; f < mesh.num_faces(); ++f)
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) slot[f][3 * a + b] = entry_index(A, mesh.F(f, a), mesh.F(f, b));
+  std::vector<int> diag_slot(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) diag_slot[v] = entry_index(A, v, v);
   // A boundary edge k of face f (from corner k to k+1) has the opposite
   // corner (k+2)%3; a projection with that barycentric ≈ 0 lies on it.
   std::vector<std::array<char, 3>> boundary_edge(static_cast<size_t>(mesh.num_faces()));
@@ -164,6 +188,13 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     for (int k = 0; k < 3; ++k) boundary_edge[f][k] = topo.is_boundary_edge(topo.face_edges(f, k)) ? 1 : 0;
 
   const RowMatX3d V0 = mesh.V;
+  // The mesh → scan term: a k-d tree over the points, the vertices it may
+  // match (not constrained, kept by the planes).
+  const bool symmetric = o.mesh_to_scan > 0.0;
+  std::optional<PointIndex> point_index;
+  if (symmetric) point_index.emplace(P);
+  std::vector<std::vector<int>> vertex_ring(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) vertex_ring[v].assign(topo.ring_begin(v), topo.ring_end(v));
   const bool displacement = o.smoothness_term == SmoothnessTerm::UmbrellaOfDisplacement;
   const RowMatX3d LtLV0 = displacement ? RowMatX3d(LtL * V0) : RowMatX3d::Zero(nv, 3);
 
@@ -183,6 +214,10 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     GlobalFitIteration it;
     it.smoothness = lambda;
     const ClosestPoints cp = index.closest_points(P);
+    TriMesh current_mesh;
+    current_mesh.V = result.V;
+    current_mesh.F = mesh.F;
+    const RowMatX3d FN = face_normals(current_mesh);
     it.before = summarise(cp.distance);
     if (iter == 0) result.initial = it.before;
     it.cutoff = std::max(o.outlier_min * diag,
@@ -197,6 +232,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
         for (int k = 0; k < 3; ++k)
           if (boundary_edge[f][k] && cp.bary(p, (k + 2) % 3) < 1e-9) wp = 0.0;
       }
+      if (wp > 0.0 && PN.rows() > 0 && PN.row(p).squaredNorm() > 0.0 && PN.row(p).dot(FN.row(f)) < cos_max) wp = 0.0;
       w[p] = wp;
       wsum += wp;
       it.weighted_points += wp > 0.0;
@@ -209,9 +245,26 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     const double* r = Rest.valuePtr();
     for (Eigen::Index k = 0; k < nnz; ++k) a[k] = lambda * l[k] + r[k];
     RowMatX3d rhs = lambda * LtLV0;
+    if (o.binding_term == BindingTerm::EdgeVector)
+      for (const auto& e : o.binding_edges) {
+        const Eigen::RowVector3d d0 = V0.row(e[0]) - V0.row(e[1]);
+        rhs.row(e[0]) += o.binding * d0;
+        rhs.row(e[1]) -= o.binding * d0;
+      }
     for (int v = 0; v < nv; ++v) {
       rhs.row(v) += kEps * result.V.row(v);
       if (constrained[v] > 0.0) rhs.row(v) += o.constraint * V0.row(v);
+    }
+    // Point targets: (1 − β) p + β p̂ (p̂ the point moved onto the normal
+    // line of its projection).
+    const double beta = o.point_to_plane;
+    RowMatX3d T(np, 3);
+    for (int p = 0; p < np; ++p) {
+      if (w[p] <= 0.0) continue;
+      const Eigen::RowVector3d q = cp.point.row(p);
+      const Eigen::RowVector3d n = FN.row(cp.face[p]);
+      const Eigen::RowVector3d d = P.row(p) - q;
+      T.row(p) = q + (1.0 - beta) * d + beta * n.dot(d) * n;
     }
     for (int p = 0; p < np; ++p) {
       if (w[p] <= 0.0) continue;
@@ -219,8 +272,65 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       const double ws = s * w[p];
       for (int i = 0; i < 3; ++i) {
         const double bi = cp.bary(p, i);
-        rhs.row(mesh.F(f, i)) += ws * bi * P.row(p);
+        rhs.row(mesh.F(f, i)) += ws * bi * T.row(p);
         for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += ws * bi * cp.bary(p, j);
+      }
+    }
+    // Mesh → scan: each vertex towards the mean of its nearest usable points.
+    RowMatX3d vt;
+    Eigen::VectorXd vw;
+    double s_sym = 0.0;
+    if (symmetric) {
+      vt = RowMatX3d::Zero(nv, 3);
+      vw = Eigen::VectorXd::Zero(nv);
+      const RowMatX3d VN = vertex_normals(current_mesh);
+      const int k = o.mesh_to_scan_neighbours;
+      const KnnResult knn = point_index->knn(result.V, k);
+      double vwsum = 0.0;
+      for (int v = 0; v < nv; ++v) {
+        if (constrained[v] > 0.0 || vertex_ring[v].empty()) continue;
+        if (!kept_by_planes(o.scan_clip_planes, result.V.row(v).transpose())) continue;
+        const Eigen::RowVector3d nv_ = VN.row(v);
+        if (nv_.squaredNorm() == 0.0) continue;
+        double edge = 0.0;
+        for (int u : vertex_ring[v]) edge += (result.V.row(u) - result.V.row(v)).norm();
+        edge /= static_cast<double>(vertex_ring[v].size());
+        Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+        int count = 0;
+        for (Eigen::Index j = 0; j < knn.indices.cols(); ++j) {
+          const int q = knn.indices(v, j);
+          if (w[q] <= 0.0 || std::sqrt(knn.sq_distances(v, j)) > it.cutoff) continue;
+          if (FN.row(cp.face[q]).dot(nv_) < cos_max) continue;
+          sum += P.row(q);
+          ++count;
+        }
+        if (count == 0) continue;
+        const Eigen::RowVector3d t = sum / count;
+        const Eigen::RowVector3d d = t - result.V.row(v);
+        const double dn = nv_.dot(d);
+        if ((d - dn * nv_).norm() > o.mesh_to_scan_tangential * edge) continue;
+        const double dist = d.norm();
+        const double wv = dist > tau ? tau / dist : 1.0;
+        vw[v] = wv;
+        vwsum += wv;
+        vt.row(v) = result.V.row(v) + (1.0 - beta) * d + beta * dn * nv_;
+        ++it.matched_vertices;
+      }
+      if (vwsum > 0.0) {
+        s_sym = o.mesh_to_scan * nv / vwsum;
+        for (int v = 0; v < nv; ++v) {
+          if (vw[v] <= 0.0) continue;
+          a[diag_slot[v]] += s_sym * vw[v];
+          rhs.row(v) += s_sym * vw[v] * vt.row(v);
+        }
+      }
+    }
+    // Landmark constraints.
+    for (const SurfaceTarget& l : o.landmarks) {
+      const int f = l.face;
+      for (int i = 0; i < 3; ++i) {
+        rhs.row(mesh.F(f, i)) += o.landmark_weight * l.bary[i] * l.target.transpose();
+        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += o.landmark_weight * l.bary[i] * l.bary[j];
       }
     }
     RowMatX3d X(nv, 3);
@@ -248,12 +358,25 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       const int f = cp.face[p];
       const Eigen::RowVector3d q = cp.bary(p, 0) * X.row(mesh.F(f, 0)) + cp.bary(p, 1) * X.row(mesh.F(f, 1)) +
                                    cp.bary(p, 2) * X.row(mesh.F(f, 2));
-      it.e_dist += s * w[p] * (q - P.row(p)).squaredNorm();
+      it.e_dist += s * w[p] * (q - T.row(p)).squaredNorm();
+    }
+    if (symmetric)
+      for (int v = 0; v < nv; ++v)
+        if (vw[v] > 0.0) it.e_mesh_to_scan += s_sym * vw[v] * (X.row(v) - vt.row(v)).squaredNorm();
+    for (const SurfaceTarget& l : o.landmarks) {
+      Eigen::Vector3d q = Eigen::Vector3d::Zero();
+      for (int i = 0; i < 3; ++i) q += l.bary[i] * X.row(mesh.F(l.face, i)).transpose();
+      it.e_landmark += (q - l.target).squaredNorm();
     }
     it.e_smooth = displacement ? (L * (X - V0)).squaredNorm() : (L * X).squaredNorm();
-    for (const auto& e : o.binding_edges) it.e_binding += (X.row(e[0]) - X.row(e[1])).squaredNorm();
+    const bool edge_vector = o.binding_term == BindingTerm::EdgeVector;
+    for (const auto& e : o.binding_edges)
+      it.e_binding += (X.row(e[0]) - X.row(e[1]) - (edge_vector ? RowMatX3d(V0.row(e[0]) - V0.row(e[1]))
+                                                               : RowMatX3d::Zero(1, 3)))
+                          .squaredNorm();
     for (int v : o.constrained_vertices) it.e_constraint += (X.row(v) - V0.row(v)).squaredNorm();
-    it.energy = it.e_dist + lambda * it.e_smooth + o.binding * it.e_binding + o.constraint * it.e_constraint;
+    it.energy = it.e_dist + lambda * it.e_smooth + o.binding * it.e_binding + o.constraint * it.e_constraint +
+                it.e_mesh_to_scan + o.landmark_weight * it.e_landmark;
     index.update_positions(result.V);
     it.seconds = seconds_since(t_iter);
     result.iterations.push_back(it);

@@ -17,9 +17,11 @@
 //                  (SmoothnessTerm::UmbrellaOfDisplacement, the default: it
 //                  keeps the generic shape where there is no data instead of
 //                  flattening it, so holes neither shrink nor collapse);
-//   E_binding    = Σ_{(i,j)} |v_i − v_j|² over the binding edges (mesh edges
-//                  behind the ears, virtual edges between upper and lower
-//                  lip vertices);
+//   E_binding    = Σ_{(i,j)} |v_i − v_j − (v̂_i − v̂_j)|² over the binding
+//                  edges (mesh edges behind the ears, virtual edges between
+//                  upper and lower lip vertices): each keeps its start vector
+//                  (BindingTerm::EdgeVector); the thesis's |v_i − v_j|²
+//                  (BindingTerm::Length) pulls the ends together;
 //   E_constraint = Σ_{v ∈ C} |v − v̂|², v̂ the start position.
 //
 // Each iteration fixes every point's projection (triangle and barycentric
@@ -28,6 +30,28 @@
 // sparse Cholesky factorisation (Eigen's SimplicialLDLT) or by conjugate
 // gradients warm-started at the current positions. Iterations stop when
 // the relative change of E falls below `tolerance`.
+//
+// Two terms go beyond the thesis (docs/fit.md has the measurements):
+//
+//   E_dist mixes the point-to-point residual with the point-to-plane one:
+//                  (1 − β) |Π(p) − p|² + β |Π(p) − p̂|², p̂ = Π₀(p) + n n·(p − Π₀(p))
+//                  where Π₀(p) is the projection at the start of the
+//                  iteration and n its face normal: the point pulls the
+//                  surface along the normal only and holds it tangentially
+//                  where it is, so the mesh does not slide along the scan
+//                  (β = `point_to_plane`);
+//   E_sym        = γ (#V / Σ w_v) Σ_v w_v |v − t̂_v|², the mesh → scan term:
+//                  t_v the mean of the vertex's nearest scan points (the same
+//                  β mix towards the tangent plane), so data pulls both ways
+//                  and concave features (nose wings, ear folds) are reached;
+//                  matches are rejected when they lie off the vertex's
+//                  tangent disc (holes: the nearest points are at the hole's
+//                  border), when the matched point's own projection lies on
+//                  a face turned away from the vertex normal (the other side
+//                  of a lip or ear), and beyond the outlier cut-off;
+//   E_landmark   = ω Σ_l |Σ_k b_lk v_{F(f_l,k)} − x_l|², landmarks given on
+//                  the mesh (triangle, barycentrics) pulled to target
+//                  positions x_l (user-picked or detected).
 //
 // Robustness: a point's weight is 1 up to the Huber scale τ and τ/d beyond
 // (d its distance to the surface); points farther than the outlier cut-off
@@ -59,9 +83,26 @@ enum class SmoothnessTerm {
   Umbrella,                ///< |U(v)|²: the thesis's term (flattens where there is no data)
 };
 
+enum class BindingTerm {
+  /// |(v_i − v_j) − (v̂_i − v̂_j)|²: each binding edge keeps its start
+  /// vector (default). The thesis's |v_i − v_j|² pulls the ends together:
+  /// on the generic head it folded the ears onto the head and tripled the
+  /// correspondence error (docs/fit.md).
+  EdgeVector,
+  Length,  ///< |v_i − v_j|²: the thesis's term
+};
+
 enum class LinearSolver {
   Cholesky,           ///< SimplicialLDLT, refactorised every iteration (default)
   ConjugateGradient,  ///< Eigen's ConjugateGradient, diagonal preconditioner, warm start
+};
+
+/// A point of the mesh (triangle, barycentrics of F(face, 0..2)) and where
+/// it should go (scan coordinates).
+struct SurfaceTarget {
+  int face = -1;
+  Eigen::Vector3d bary = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();
 };
 
 struct GlobalFitOptions {
@@ -72,6 +113,7 @@ struct GlobalFitOptions {
   /// μ and ν.
   double binding = 1.0;
   double constraint = 10.0;
+  BindingTerm binding_term = BindingTerm::EdgeVector;
   std::vector<std::array<int, 2>> binding_edges;
   std::vector<int> constrained_vertices;
   /// Points outside these planes (scan frame) are not fitted.
@@ -81,6 +123,25 @@ struct GlobalFitOptions {
   /// Outlier cut-off: max(outlier_min × diagonal, outlier_factor × median distance).
   double outlier_min = 0.01;
   double outlier_factor = 5.0;
+  /// β: share of the point-to-plane residual in E_dist (0: the thesis's
+  /// point-to-point term).
+  double point_to_plane = 0.0;
+  /// γ: weight of the mesh → scan term (0: off), the number of nearest scan
+  /// points averaged per vertex, the largest tangential offset of a match
+  /// (a multiple of the vertex's mean edge length) and the largest angle
+  /// between the vertex normal and the normal of the face the matched point
+  /// projects to.
+  double mesh_to_scan = 0.0;
+  int mesh_to_scan_neighbours = 6;
+  double mesh_to_scan_tangential = 0.5;
+  double max_normal_angle_degrees = 60.0;
+  /// Scan points whose normal (when the scan has normals) differs from the
+  /// normal of the face they project to by more than max_normal_angle are
+  /// not used either.
+  bool use_scan_normals = true;
+  /// Landmark constraints and their weight ω.
+  std::vector<SurfaceTarget> landmarks;
+  double landmark_weight = 10.0;
   /// Iterations and stopping tolerance (relative change of E). With 5e-3
   /// the ICT fit stops after about 9 iterations; 1e-3 runs 20 more while the
   /// mean distance changes by less than 2%.
@@ -111,6 +172,9 @@ struct GlobalFitIteration {
   double e_smooth = 0.0;
   double e_binding = 0.0;
   double e_constraint = 0.0;
+  double e_mesh_to_scan = 0.0;
+  double e_landmark = 0.0;
+  int matched_vertices = 0;  ///< vertices with a mesh → scan match
   double smoothness = 0.0;  ///< λ used
   /// Distances to the surface before this iteration's solve (all in-plane
   /// points; max includes the ones treated as outliers).

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
@@ -104,6 +105,7 @@ struct Candidate {
   double initial_score = 0.0;
   double score = 0.0;
   int index = 0;
+  bool anchor_top = false;  ///< box initialisation from the top (see match_boxes_from_top)
 };
 
 Eigen::Matrix4d make_transform(const Candidate& c, const double* x, double L) {
@@ -140,13 +142,24 @@ Aabb kept_box(const RowMatX3d& P, const std::vector<ClipPlane>& planes) {
 // planes, the planes are then placed by that transform, both sides are
 // clipped, and the boxes of the clipped parts are matched again (twice, so
 // that the planes land where the refined transform puts them).
-void match_boxes(Candidate& c, const Aabb& gbox, const Aabb& sbox) {
-  const Eigen::Vector3d eg = gbox.extent().cwiseMax(1e-12 * gbox.diagonal());
+// Extent along each world axis of the generic vertices kept by the planes,
+// rotated by R (exact, where |R| · box extent overestimates the box of a
+// head turned by 45°).
+Eigen::Vector3d rotated_extent(const RowMatX3d& V, const std::vector<ClipPlane>& planes, const Eigen::Matrix3d& R) {
+  Aabb box;
+  for (int i = 0; i < V.rows(); ++i) {
+    const Eigen::Vector3d x = V.row(i).transpose();
+    if (kept_by_planes(planes, x)) box.extend(R * x);
+  }
+  return box.empty() ? Eigen::Vector3d::Ones() : Eigen::Vector3d(box.extent());
+}
+
+void match_boxes(Candidate& c, const Aabb& gbox, const Aabb& sbox, const Eigen::Vector3d& generic_world_extent) {
   const Eigen::Vector3d es = sbox.extent().cwiseMax(1e-12 * sbox.diagonal());
-  // Extent of the rotated generic box along each world axis, and the
+  // Extent of the rotated generic model along each world axis, and the
   // per-world-axis ratio distributed back onto the generic axes.
   const Eigen::Matrix3d absR = c.Rk.cwiseAbs();
-  const Eigen::Vector3d eg_world = absR * eg;
+  const Eigen::Vector3d eg_world = generic_world_extent.cwiseMax(1e-12 * gbox.diagonal());
   const Eigen::Vector3d ratio = es.cwiseQuotient(eg_world);
   for (int j = 0; j < 3; ++j) c.s0[j] = absR.col(j).dot(ratio) / absR.col(j).sum();
   c.cg = gbox.center();
@@ -154,19 +167,52 @@ void match_boxes(Candidate& c, const Aabb& gbox, const Aabb& sbox) {
   c.x.fill(0.0);
 }
 
+// The first box match: a scan's neck (or shoulders) can reach far below the
+// generic model's, so along the generic up axis (`up`, a coordinate axis of
+// the generic frame) the scale is the mean of the other two and the tops of
+// the boxes coincide. On ICT heads with their full neck (a third longer than
+// the generic head's) matching the whole boxes squashed the head and the
+// orientation search picked a sideways head.
+void match_boxes_from_top(Candidate& c, const Aabb& gbox, const Aabb& sbox, const Eigen::Vector3d& extent, int up) {
+  match_boxes(c, gbox, sbox, extent);
+  const int a = (up + 1) % 3, b = (up + 2) % 3;
+  c.s0[up] = 0.5 * (c.s0[a] + c.s0[b]);
+  // World direction of generic up under R_k (a signed coordinate axis for
+  // the axis-aligned candidates; any direction for the others).
+  const Eigen::Vector3d uw = c.Rk.col(up);
+  double scan_top = -std::numeric_limits<double>::infinity();
+  for (int corner = 0; corner < 8; ++corner) {
+    Eigen::Vector3d p;
+    for (int k = 0; k < 3; ++k) p[k] = (corner >> k & 1) ? sbox.max[k] : sbox.min[k];
+    scan_top = std::max(scan_top, uw.dot(p));
+  }
+  const double generic_top = gbox.max[up] - c.cg[up];
+  // Move the scan-side centre along uw so that the generic top lands on
+  // the scan top: uw·cs = scan_top − s_up · generic_top.
+  c.cs += (scan_top - c.s0[up] * generic_top - uw.dot(c.cs)) * uw;
+}
+
 void initialise_candidate(Candidate& c, const TriMesh& generic, const PreparedScan& scan,
                           const SilhouetteAlignOptions& o) {
   Aabb sbox = kept_box(scan.points, o.scan_clip_planes);
   if (sbox.empty()) sbox = scan.frame_box;
-  match_boxes(c, bounding_box(generic.V), sbox);
+  int up = 0;
+  const Eigen::Vector3d gu = o.generic_up.normalized();
+  gu.cwiseAbs().maxCoeff(&up);
+  const Eigen::Vector3d full_extent = rotated_extent(generic.V, {}, c.Rk);
+  if (c.anchor_top && std::abs(gu[up]) > 0.999 && gu[up] > 0.0)
+    match_boxes_from_top(c, bounding_box(generic.V), sbox, full_extent, up);
+  else
+    match_boxes(c, bounding_box(generic.V), sbox, full_extent);
   if (o.clip_planes.empty()) return;
   Aabb gbox = kept_box(generic.V, o.clip_planes);
   if (gbox.empty()) return;
+  const Eigen::Vector3d clipped_extent = rotated_extent(generic.V, o.clip_planes, c.Rk);
   for (int round = 0; round < 2; ++round) {
     const std::vector<ClipPlane> planes = world_planes(o, make_transform(c, c.x.data(), scan.diagonal));
     const Aabb clipped = kept_box(scan.points, planes);
     if (clipped.empty()) return;
-    match_boxes(c, gbox, clipped);
+    match_boxes(c, gbox, clipped, clipped_extent);
   }
 }
 
@@ -372,14 +418,24 @@ std::vector<Eigen::Matrix3d> candidate_rotations(const SilhouetteAlignOptions& o
     target.cwiseAbs().minCoeff(&axis);
     const Eigen::Vector3d perp = Eigen::Vector3d::Unit(axis);
     std::vector<Eigen::Matrix3d> out;
-    for (int q = 0; q < 4; ++q) {
-      const Eigen::Vector3d p = Eigen::AngleAxisd(q * M_PI / 2, target) * (perp - perp.dot(target) * target).normalized();
+    const int turns = o.eighth_turns && o.up ? 8 : 4;
+    for (int q = 0; q < turns; ++q) {
+      const Eigen::Vector3d p = Eigen::AngleAxisd(q * 2 * M_PI / turns, target) * (perp - perp.dot(target) * target).normalized();
       out.push_back(frame_from(target, p) * frame_from(source, other_source).transpose());
     }
     return out;
   }
   if (!o.auto_orientation) return {Eigen::Matrix3d::Identity()};
-  return axis_aligned_rotations();
+  std::vector<Eigen::Matrix3d> out = axis_aligned_rotations();
+  if (o.eighth_turns) {
+    // Each orientation also turned by 45° about the generic up axis: a scan
+    // yawed by 45° is as far as it gets from every axis-aligned one, beyond
+    // the rotation bound of the optimisation.
+    const Eigen::Matrix3d eighth = Eigen::AngleAxisd(M_PI / 4, gu).toRotationMatrix();
+    const size_t n = out.size();
+    for (size_t i = 0; i < n; ++i) out.push_back(out[i] * eighth);
+  }
+  return out;
 }
 
 void validate_options(const SilhouetteAlignOptions& o) {
@@ -442,9 +498,13 @@ SilhouetteAlignResult align_silhouettes(const TriMesh& generic, const PointCloud
   result.splatted_points = static_cast<int>(ps.points.rows());
 
   const std::vector<Eigen::Matrix3d> rotations = candidate_rotations(o);
-  std::vector<Candidate> cands(rotations.size());
-  for (size_t i = 0; i < rotations.size(); ++i) {
-    cands[i].Rk = rotations[i];
+  // Each rotation with the whole-box initialisation and, when asked, also
+  // with the top-anchored one.
+  const int inits = o.anchor_top ? 2 : 1;
+  std::vector<Candidate> cands(rotations.size() * inits);
+  for (size_t i = 0; i < cands.size(); ++i) {
+    cands[i].Rk = rotations[i / inits];
+    cands[i].anchor_top = inits == 2 && i % 2 == 1;
     cands[i].index = static_cast<int>(i);
     initialise_candidate(cands[i], generic, ps, o);
   }

@@ -101,6 +101,18 @@ struct SilhouetteAlignOptions {
   /// Search the 24 axis-aligned orientations (ignored when up and forward
   /// are both given). When false, R_k is the identity (or from up/forward).
   bool auto_orientation = true;
+  /// Also try every orientation turned by 45° about the generic up axis
+  /// (48 candidates; with `up` given, 8 turns about it), so that a scan
+  /// yawed by any angle starts within 22.5° of a candidate. Without them a
+  /// 46° yaw of an ICT head ended 113° off.
+  bool eighth_turns = true;
+  /// Every orientation is also tried with a box initialisation that matches
+  /// the tops of the boxes along the generic up axis with the mean
+  /// horizontal scale (necks differ in length; the crown does not move).
+  /// Whole-box matching alone sent ICT heads with their full neck yawed by
+  /// 46° sideways; the anchored start alone made the Lee Perry-Smith scan
+  /// (shoulders) end at 11.6% XOR instead of 5%.
+  bool anchor_top = true;
   /// Scan-frame direction of the head's up / facing direction; restrict or
   /// fix the orientation.
   std::optional<Eigen::Vector3d> up;
@@ -111,7 +123,7 @@ struct SilhouetteAlignOptions {
   /// Orientation candidates optimised on the coarsest grid: the best by the
   /// score of their box initialisation (on the ICT tests the right one
   /// ranks first or second of 24 before any optimisation).
-  int orientation_prescreen = 8;
+  int orientation_prescreen = 16;
   /// Orientation candidates kept after the coarsest grid.
   int orientation_keep = 3;
   /// Objective evaluations allowed per candidate and grid level.
