@@ -61,9 +61,14 @@ TEST(GenericModel, JawLineKeepsItsShapeOnABust) {
   const double kept = under_chin_shrink(head, r);
   EXPECT_GT(kept, 0.8);
   if (test::sanitized_build()) return;  // the comparison fit doubles the time
+  // The collapse comes from the thesis's binding term |v_i − v_j|², which
+  // pulls each edge's ends together; the default term keeps each edge's
+  // start vector (with the under-chin group bound that way: 0.999).
   GenericModelOptions bound;
   bound.binding_groups.push_back("under_chin");
-  const double shrunk = under_chin_shrink(head, fit_scan(fit_model_from(head, bound), scan, o));
+  FitOptions thesis = o;
+  thesis.global.binding_term = BindingTerm::Length;
+  const double shrunk = under_chin_shrink(head, fit_scan(fit_model_from(head, bound), scan, thesis));
   EXPECT_LT(shrunk, 0.5);
 }
 
