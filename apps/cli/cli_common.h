@@ -61,7 +61,7 @@ void register_render_command(CLI::App& app, CliContext& ctx);
 
 /// One scan fit as `headforge fit` runs it (also used by `headforge demo`).
 struct FitRunArgs {
-  std::string scan, output, generic, up, forward, json;
+  std::string scan, output, generic, up, forward, json, landmarks;
   int levels = 3;
   bool clip_back = false;
   bool no_local = false;

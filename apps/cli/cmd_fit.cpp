@@ -11,6 +11,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/fit/generic_model.h"
 #include "headforge/io/file_util.h"
+#include "headforge/io/landmarks_io.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/subdiv/hierarchy_io.h"
 #include "headforge/viz/image.h"
@@ -64,6 +65,14 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
   o.levels = a.levels;
   o.local_fitting = !a.no_local;
   o.reporter = ctx.reporter.get();
+  if (!a.landmarks.empty()) {
+    align::LandmarkSet set = io::read_landmarks(a.landmarks);
+    for (const align::Landmark& l : set.points) {
+      if (!l.has_position)
+        throw InvalidInput(io::display_name(a.landmarks) + ": landmark '" + l.name + "' has no position");
+      o.landmarks.emplace_back(l.name, l.position);
+    }
+  }
   const PointCloud scan = io::read_point_cloud(a.scan);
   const std::string name = io::display_name(a.scan);
   if (scan.size() == 0) throw InvalidInput(name + " has no points");
@@ -145,6 +154,9 @@ void register_fit_command(CLI::App& app, CliContext& ctx) {
       ->check(CLI::Range(0, 5));
   sub->add_flag("--clip-back", a->clip_back, "Also clip the back of the head in the initial alignment");
   sub->add_flag("--no-local", a->no_local, "Skip the local feature alignment");
+  sub->add_option("--landmarks", a->landmarks,
+                  "Named landmark positions on the scan (.json, .csv, MeshLab .pp) constraining the fit")
+      ->check(CLI::ExistingFile);
   sub->add_option("--json", a->json, "Also write metrics.json's content to this file");
   sub->callback([&ctx, a] {
     run_guarded(ctx, [&] { run_fit_to_folder(ctx, *a); });

@@ -40,6 +40,54 @@ TEST(GlobalFit, SphereGrowsOntoLargerSphere) {
               << it.energy << " (" << it.seconds << " s)\n";
 }
 
+TEST(GlobalFit, PointToPlaneAndMeshToScanReachTheLargerSphere) {
+  const TriMesh m = test::icosphere(3);
+  PointCloud scan;
+  scan.P = sphere_points(20000, 1.2);
+  fit::GlobalFitOptions o;
+  o.point_to_plane = 1.0;  // pull along the normals only
+  o.mesh_to_scan = 0.5;
+  const fit::GlobalFitResult r = fit::fit_global(m, scan, o);
+  // Same bound as the point-to-point fit above (the inscribed polyhedron
+  // lies up to ~0.3% of the radius inside the sphere): the normal-only
+  // pull and the vertex-to-points term reach the same surface.
+  EXPECT_LT(r.final.mean, 0.006);
+  EXPECT_NEAR(r.V.rowwise().norm().mean(), 1.2, 0.01);
+  EXPECT_GT(r.iterations.back().matched_vertices, m.num_vertices() / 2);
+}
+
+TEST(GlobalFit, LandmarkPullsItsPointToTheTarget) {
+  const TriMesh m = test::icosphere(3);
+  PointCloud scan;
+  scan.P = sphere_points(20000, 1.0);
+  // A landmark at vertex 0 (a corner of one of its faces), target: the same
+  // point turned by 6° about z, on the sphere — a tangential pull that
+  // the data term does not resist.
+  int face = -1, corner = 0;
+  for (int f = 0; f < m.num_faces() && face < 0; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (m.F(f, k) == 0) face = f, corner = k;
+  ASSERT_GE(face, 0);
+  fit::SurfaceTarget l;
+  l.face = face;
+  l.bary = Eigen::Vector3d::Unit(corner);
+  l.target = Eigen::AngleAxisd(6.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()) * m.V.row(0).transpose();
+  const double start = (l.target - m.V.row(0).transpose()).norm();
+  fit::GlobalFitOptions o;
+  o.landmarks = {l};
+  const fit::GlobalFitResult r = fit::fit_global(m, scan, o);
+  const double end = (l.target - r.V.row(0).transpose()).norm();
+  std::cout << "landmark: " << start << " -> " << end << "\n";
+  // ω = 10 against the smoothness of the neighbourhood and the data: the
+  // landmark closes at least 80% of the gap, and the surface stays on the
+  // sphere (the mean distance bound of the fits above).
+  EXPECT_LT(end, 0.2 * start);
+  EXPECT_LT(r.final.mean, 0.006);
+  // Without the constraint the vertex stays where it was.
+  const fit::GlobalFitResult r0 = fit::fit_global(m, scan, fit::GlobalFitOptions{});
+  EXPECT_GT((l.target - r0.V.row(0).transpose()).norm(), 0.9 * start);
+}
+
 TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {
   const TriMesh m = test::icosphere(3);
   PointCloud scan;

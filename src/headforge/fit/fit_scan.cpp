@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "headforge/align/registration.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
@@ -133,8 +134,44 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   SilhouetteAlignOptions o1 = options.initial;
   o1.clip_planes = model.clip_planes;
   if (!o1.reporter) o1.reporter = options.reporter;
-  result.initial = align_silhouettes(model.control, scan, o1);
-  if (options.max_silhouette_mismatch > 0.0 && result.initial.xor_score > options.max_silhouette_mismatch) {
+  // Landmarks given: matched by name to the model's.
+  std::vector<SurfaceTarget> landmark_targets;
+  RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
+  for (const auto& [name, target] : options.landmarks) {
+    const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
+                                 [&](const ModelLandmark& l) { return l.name == name; });
+    if (it == model.landmarks.end()) {
+      result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
+      continue;
+    }
+    if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
+      throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
+    landmark_targets.push_back({it->face, it->bary, target});
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
+    lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
+    lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
+    lm_generic.row(lm_generic.rows() - 1) = g.transpose();
+    lm_scan.row(lm_scan.rows() - 1) = target.transpose();
+  }
+  if (landmark_targets.size() >= 4) {
+    // Stage 1 from the landmarks: the similarity through them.
+    align::RegistrationOptions ro;
+    ro.model = align::TransformModel::Similarity;
+    const align::RegistrationResult reg = align::register_landmarks(lm_generic, lm_scan, ro);
+    result.initial = SilhouetteAlignResult{};
+    result.initial.transform = reg.transform;
+    result.initial.rotation = reg.linear / reg.scale;
+    result.initial.orientation = result.initial.rotation;
+    result.initial.scale = Eigen::Vector3d::Constant(reg.scale);
+    result.initial.translation = reg.translation;
+    for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, reg.transform));
+    for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
+  } else {
+    result.initial = align_silhouettes(model.control, scan, o1);
+  }
+  if (landmark_targets.empty() && options.max_silhouette_mismatch > 0.0 &&
+      result.initial.xor_score > options.max_silhouette_mismatch) {
     std::ostringstream e;
     e << "the scan does not look like a head: its silhouettes differ from the generic head's by "
       << 100.0 * result.initial.xor_score << "% after the initial alignment (at most "
@@ -196,6 +233,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o3.binding_edges = model.binding_edges;
   o3.constrained_vertices = model.constrained_vertices;
   o3.scan_clip_planes = result.initial.final_scan_planes;
+  o3.landmarks = landmark_targets;
   if (!o3.reporter) o3.reporter = options.reporter;
   result.global = fit_global(current, scan, o3);
   current.V = result.global.V;

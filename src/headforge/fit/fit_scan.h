@@ -55,6 +55,13 @@ struct FitOptions {
   LocalAlignOptions local;
   GlobalFitOptions global;
   bool local_fitting = true;
+  /// Named target positions in scan coordinates (e.g. picked in MeshLab),
+  /// matched by name to the model's landmarks; unknown names are reported
+  /// as warnings. With at least 4 matched, stage 1 starts from the
+  /// similarity transform through them instead of the silhouettes (then
+  /// the affine ICP), and global fitting pulls each matched landmark to its
+  /// target with weight `global.landmark_weight`.
+  std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.
