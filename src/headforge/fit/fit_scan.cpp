@@ -283,7 +283,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     // otherwise they stay at the global fit's residual distance while every
     // newer vertex lands on the surface, and the finest level shows a pit or
     // bump at each of them.
-    ho.level0_details = options.control_details;
+    ho.level0_details = options.control_details.value_or(options.scan_faces.rows() > 0);
     ho.reporter = options.reporter;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);

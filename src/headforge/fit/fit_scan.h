@@ -17,6 +17,7 @@
 // ProcessingError when a stage breaks down.
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,8 +77,12 @@ struct FitOptions {
   /// Hierarchy levels (seed 000 §5; 0 skips the hierarchy).
   int levels = 3;
   /// The control vertices carry a detail too (seed 000 displaces every
-  /// vertex of a level to the data).
-  bool control_details = true;
+  /// vertex of a level to the data). Unset: on for mesh scans (scan_faces
+  /// given: the offset is exact and without it every control vertex leaves
+  /// a pit), off for point clouds, where one normal line's estimate from
+  /// sparse points moved the surface away from the data (ICT simulation,
+  /// 10,000 points: subdivision-stage mean 0.406 → 0.442 with, 0.408 without).
+  std::optional<bool> control_details;
   /// Detail search: half-length along the normal as a fraction of the
   /// diagonal, cylinder radius as a multiple of the median point spacing.
   double detail_max_distance = 0.02;
