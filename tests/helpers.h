@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <vector>
 #include <optional>
 #include <random>
 #include <string>
@@ -119,6 +121,38 @@ inline TriMesh icosahedron() {
   m.F.resize(20, 3);
   m.F << 0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8, 3, 9, 4, 3, 4,
       2, 3, 2, 6, 3, 6, 8, 3, 8, 9, 4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1;
+  return m;
+}
+
+/// Geodesic sphere of the given radius: the icosahedron split `levels` times
+/// (1-to-4, midpoints projected to the sphere).
+inline TriMesh geodesic_sphere(double radius, int levels) {
+  TriMesh m = test::icosahedron();
+  for (int l = 0; l < levels; ++l) {
+    std::map<std::pair<int, int>, int> mid;
+    std::vector<Eigen::Vector3d> V;
+    for (int v = 0; v < m.num_vertices(); ++v) V.push_back(m.V.row(v).transpose());
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      V.push_back((V[a] + V[b]).normalized());
+      return mid[key] = static_cast<int>(V.size()) - 1;
+    };
+    RowMatX3i F(4 * m.num_faces(), 3);
+    for (int f = 0; f < m.num_faces(); ++f) {
+      const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
+      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+      F.row(4 * f) << a, ab, ca;
+      F.row(4 * f + 1) << b, bc, ab;
+      F.row(4 * f + 2) << c, ca, bc;
+      F.row(4 * f + 3) << ab, bc, ca;
+    }
+    m.V.resize(static_cast<Eigen::Index>(V.size()), 3);
+    for (size_t i = 0; i < V.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = V[i].transpose();
+    m.F = F;
+  }
+  m.V *= radius;
   return m;
 }
 

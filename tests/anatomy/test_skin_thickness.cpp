@@ -12,36 +12,8 @@
 namespace headforge::anatomy {
 namespace {
 
-/// Icosphere of the given radius: the icosahedron split `levels` times, projected to the sphere.
-TriMesh icosphere(double radius, int levels) {
-  TriMesh m = test::icosahedron();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    std::vector<Eigen::Vector3d> V;
-    for (int v = 0; v < m.num_vertices(); ++v) V.push_back(m.V.row(v).transpose());
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      V.push_back((V[a] + V[b]).normalized());
-      return mid[key] = static_cast<int>(V.size()) - 1;
-    };
-    RowMatX3i F(4 * m.num_faces(), 3);
-    for (int f = 0; f < m.num_faces(); ++f) {
-      const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
-      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      F.row(4 * f) << a, ab, ca;
-      F.row(4 * f + 1) << b, bc, ab;
-      F.row(4 * f + 2) << c, ca, bc;
-      F.row(4 * f + 3) << ab, bc, ca;
-    }
-    m.V.resize(static_cast<Eigen::Index>(V.size()), 3);
-    for (size_t i = 0; i < V.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = V[i].transpose();
-    m.F = F;
-  }
-  m.V *= radius;
-  return m;
-}
+/// Icosphere of the given radius (tests/helpers.h).
+TriMesh icosphere(double radius, int levels) { return test::geodesic_sphere(radius, levels); }
 
 TEST(SkinThickness, NestedSpheresGiveTheRadiusDifference) {
   const TriMesh skin = icosphere(80.0, 3);   // 642 vertices on the exact sphere

@@ -17,36 +17,8 @@
 namespace headforge::scansim {
 namespace {
 
-/// A geodesic sphere of radius 100 (icosahedron split `levels` times).
-TriMesh sphere(int levels) {
-  TriMesh m = test::icosahedron();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    std::vector<Eigen::Vector3d> V;
-    for (int i = 0; i < m.num_vertices(); ++i) V.push_back(m.V.row(i).transpose());
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      V.push_back((V[a] + V[b]).normalized());
-      return mid[key] = static_cast<int>(V.size()) - 1;
-    };
-    RowMatX3i F(4 * m.num_faces(), 3);
-    for (int f = 0; f < m.num_faces(); ++f) {
-      const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
-      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      F.row(4 * f) << a, ab, ca;
-      F.row(4 * f + 1) << b, bc, ab;
-      F.row(4 * f + 2) << c, ca, bc;
-      F.row(4 * f + 3) << ab, bc, ca;
-    }
-    m.V.resize(static_cast<int>(V.size()), 3);
-    for (size_t i = 0; i < V.size(); ++i) m.V.row(static_cast<int>(i)) = V[i].transpose();
-    m.F = F;
-  }
-  m.V *= 100.0;
-  return m;
-}
+/// A geodesic sphere of radius 100 (tests/helpers.h).
+TriMesh sphere(int levels) { return test::geodesic_sphere(100.0, levels); }
 
 ScanOptions basic(int points) {
   ScanOptions o;
