@@ -12,3 +12,8 @@ endforeach()
 add_executable(fit_quality ${CMAKE_CURRENT_SOURCE_DIR}/fit_quality.cpp)
 target_compile_options(fit_quality PRIVATE ${HEADFORGE_WARNINGS})
 target_link_libraries(fit_quality PRIVATE headforge)
+
+# Facial landmark detection on simulated ICT scans (docs/detect.md): a plain program.
+add_executable(detect_quality ${CMAKE_CURRENT_SOURCE_DIR}/detect_quality.cpp)
+target_compile_options(detect_quality PRIVATE ${HEADFORGE_WARNINGS})
+target_link_libraries(detect_quality PRIVATE headforge)

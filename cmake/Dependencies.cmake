@@ -64,3 +64,18 @@ list(APPEND HEADFORGE_BENCH_EXTRA_LIBS OpenMeshCore OpenMeshTools)
 # it and the only one compiled with CGAL's flags (-frounding-math, GMP); see
 # the headforge_cgal object library in the top-level CMakeLists.txt.
 find_package(CGAL 5.5 REQUIRED)
+
+# dlib (Debian libdlib-dev): the 68-point facial landmark predictor and the
+# frontal face detector that src/headforge/detect/ runs on renders of a scan.
+# The trained model comes from libdlib-data
+# (/usr/share/dlib/shape_predictor_68_face_landmarks.dat) and is read at run
+# time. src/headforge/detect/face_landmarks.cpp is the only file that
+# includes dlib and the only one compiled with dlib's usage requirements (the
+# headforge_dlib object library in the top-level CMakeLists.txt); the rest of
+# the library links the shared library only, so its compile flags stay as
+# they were.
+find_package(dlib REQUIRED)
+add_library(headforge_dlib_link INTERFACE)
+get_target_property(HEADFORGE_DLIB_LINK_DEPS dlib::dlib INTERFACE_LINK_LIBRARIES)
+target_link_libraries(headforge_dlib_link INTERFACE $<TARGET_LINKER_FILE:dlib::dlib> ${HEADFORGE_DLIB_LINK_DEPS})
+list(APPEND HEADFORGE_DEPS headforge_dlib_link)

@@ -72,5 +72,6 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& args);
 void register_make_generic_command(CLI::App& app, CliContext& ctx);
 void register_scan_sim_command(CLI::App& app, CliContext& ctx);
 void register_locate_command(CLI::App& app, CliContext& ctx);
+void register_landmarks_command(CLI::App& app, CliContext& ctx);
 
 }  // namespace headforge::cli

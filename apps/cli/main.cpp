@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   register_make_generic_command(app, ctx);
   register_scan_sim_command(app, ctx);
   register_locate_command(app, ctx);
+  register_landmarks_command(app, ctx);
 
   try {
     app.parse(argc, argv);

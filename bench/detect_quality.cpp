@@ -1,0 +1,213 @@
+// Facial landmark detection on scans (docs/detect.md): random ICT heads in
+// arbitrary position and yaw (as bench/fit_quality.cpp draws them), scanned
+// by the virtual scanner (`typical`, 300,000 points), the generic head
+// placed by the silhouette alignment (stage 1 of the fit, as
+// `headforge landmarks` runs it), the 68 points detected on the scan and
+// compared with the true head's ICT landmark vertices: 3-D error per group
+// (jaw, brows, nose, eyes, mouth) and over all 68, mean / median / max, in
+// mm; beside it the error of the generic head's own landmarks placed by
+// stage 1 (what the fit starts from without detection), and the timings.
+//
+//   build/bin/detect_quality [--ict DIR] [--heads N] [--points N] [--first-seed S] [--size PX]
+//                            [--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE]
+//
+// Needs ../shared/data/ict (or $HEADFORGE_DATA/ict, or --ict) and the dlib
+// model file; exits 0 with a message when either is absent.
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "headforge/core/errors.h"
+#include "headforge/detect/face_landmarks.h"
+#include "headforge/fit/generic_model.h"
+#include "headforge/fit/initial_alignment.h"
+#include "headforge/generic/generic_head.h"
+#include "headforge/generic/ict_source.h"
+#include "headforge/scansim/scan_sim.h"
+
+namespace {
+
+using namespace headforge;
+
+struct Stats {
+  double mean = 0, median = 0, max = 0;
+  int count = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  Stats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.count = static_cast<int>(v.size());
+  s.mean = sum / static_cast<double>(v.size());
+  s.median = v[v.size() / 2];
+  s.max = v.back();
+  return s;
+}
+
+std::string fmt(double x, int prec = 2) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, x);
+  return b;
+}
+
+std::string cell(const Stats& s) {
+  if (s.count == 0) return "-";
+  return fmt(s.mean) + " / " + fmt(s.median) + " / " + fmt(s.max, 1);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::filesystem::path ict;
+  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
+    ict = std::filesystem::path(env) / "ict";
+  else
+    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  int heads = 3, points = 300000;
+  unsigned first_seed = 101;
+  detect::FaceLandmarkOptions dopt;
+  std::string json_path, images;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << a << " needs a value\n";
+        std::exit(1);
+      }
+      return argv[++i];
+    };
+    if (a == "--ict") ict = next();
+    else if (a == "--heads") heads = std::stoi(next());
+    else if (a == "--points") points = std::stoi(next());
+    else if (a == "--first-seed") first_seed = static_cast<unsigned>(std::stoul(next()));
+    else if (a == "--size") dopt.image_size = std::stoi(next());
+    else if (a == "--face-fraction") dopt.face_fraction = std::stod(next());
+    else if (a == "--no-mirror") dopt.mirror_average = false;
+    else if (a == "--no-detector") dopt.use_face_detector = false;
+    else if (a == "--images") images = next();
+    else if (a == "--json") json_path = next();
+    else {
+      std::cerr << "usage: detect_quality [--ict DIR] [--heads N] [--points N] [--first-seed S] [--size PX] "
+                   "[--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE]\n";
+      return 1;
+    }
+  }
+  if (!std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
+    std::cout << "detect_quality: ICT data not found in " << ict << "; skipped\n";
+    return 0;
+  }
+  const std::string model = dopt.model_path.empty() ? detect::default_model_path() : dopt.model_path;
+  if (!std::filesystem::exists(model)) {
+    std::cout << "detect_quality: dlib landmark model " << model << " not found; skipped\n";
+    return 0;
+  }
+  try {
+    const generic::GenericHead head = generic::load_generic_head();
+    const fit::FitModel fm = fit::fit_model_from(head);
+    const RowMatX3d generic68 = detect::multipie68_positions(head.control, head.annotations);
+    const detect::FaceLandmarkDetector detector(dopt);
+    std::cout << "model loaded in " << fmt(detector.load_seconds(), 2) << " s; picture " << dopt.image_size
+              << " px, face fraction " << fmt(dopt.face_fraction) << ", mirror average "
+              << (dopt.mirror_average ? "on" : "off") << ", face detector " << (dopt.use_face_detector ? "on" : "off")
+              << "\n\n";
+    if (!images.empty()) std::filesystem::create_directories(images);
+    std::vector<std::vector<double>> group_err(detect::kLandmarkGroupCount), group_base(detect::kLandmarkGroupCount);
+    std::vector<double> all_err, all_base, face_err;
+    std::vector<double> per_index_sum(detect::kFaceLandmarkCount, 0.0);
+    std::vector<int> per_index_n(detect::kFaceLandmarkCount, 0);
+    nlohmann::json out = {{"runs", nlohmann::json::array()}};
+    std::cout << "| head | stage 1 s | detect s (render / face / predict) | face found | valid | all 68 | jaw | brows | "
+                 "nose | eyes | mouth | stage-1 generic landmarks, all 68 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    int invalid_total = 0;
+    for (int h = 0; h < heads; ++h) {
+      generic::RandomIctHeadOptions ro;
+      ro.seed = first_seed + static_cast<unsigned>(h);
+      const generic::RandomIctHead person = generic::random_ict_head(ict, ro);
+      const TriMesh surface = generic::ict_scan_surface(person.head);
+      scansim::ScanOptions so = scansim::preset_options(scansim::Preset::Typical, points, 7 + static_cast<unsigned>(h));
+      so.head_to_mesh = person.placement;
+      const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+      PointCloud cloud = scan.cloud;
+      cloud.scalars.clear();
+      fit::SilhouetteAlignOptions ao;
+      ao.clip_planes = fm.clip_planes;
+      const fit::SilhouetteAlignResult align = fit::align_silhouettes(fm.control, cloud, ao);
+      const detect::FaceLandmarkResult r = detector.detect(cloud, align.transform, generic68);
+      std::vector<std::vector<double>> ge(detect::kLandmarkGroupCount), gb(detect::kLandmarkGroupCount);
+      std::vector<double> ae, ab;
+      nlohmann::json per = nlohmann::json::array();
+      for (int i = 0; i < detect::kFaceLandmarkCount; ++i) {
+        const Eigen::Vector3d truth = person.head.skin.V.row(person.head.landmarks68[static_cast<size_t>(i)]).transpose();
+        const Eigen::Vector3d base =
+            align.transform.topLeftCorner<3, 3>() * generic68.row(i).transpose() + align.transform.topRightCorner<3, 1>();
+        const int g = static_cast<int>(detect::landmark_group(i));
+        const double eb = (base - truth).norm();
+        gb[static_cast<size_t>(g)].push_back(eb);
+        ab.push_back(eb);
+        group_base[static_cast<size_t>(g)].push_back(eb);
+        all_base.push_back(eb);
+        const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(i)];
+        double e = -1;
+        if (l.valid) {
+          e = (l.position - truth).norm();
+          ge[static_cast<size_t>(g)].push_back(e);
+          ae.push_back(e);
+          group_err[static_cast<size_t>(g)].push_back(e);
+          all_err.push_back(e);
+          if (g != 0) face_err.push_back(e);
+          per_index_sum[static_cast<size_t>(i)] += e;
+          ++per_index_n[static_cast<size_t>(i)];
+        } else {
+          ++invalid_total;
+        }
+        per.push_back({{"name", l.name}, {"valid", l.valid}, {"error_mm", e}, {"stage1_error_mm", eb},
+                       {"spread_px", l.spread_px}});
+      }
+      std::cout << "| " << h << " (seed " << ro.seed << ", yaw " << fmt(person.yaw_deg, 0) << "°) | "
+                << fmt(align.seconds, 2) << " | " << fmt(r.seconds, 2) << " (" << fmt(r.render_seconds, 2) << " / "
+                << fmt(r.detect_seconds, 2) << " / " << fmt(r.predict_seconds, 2) << ") | "
+                << (r.face_detected ? "yes" : "no") << " | " << r.valid_count << " | " << cell(stats(ae));
+      for (int g = 0; g < detect::kLandmarkGroupCount; ++g) std::cout << " | " << cell(stats(ge[static_cast<size_t>(g)]));
+      std::cout << " | " << cell(stats(ab)) << " |\n";
+      if (!images.empty()) viz::write_png(r.image, std::filesystem::path(images) / ("head" + std::to_string(h) + ".png"));
+      out["runs"].push_back({{"seed", ro.seed},
+                             {"yaw_deg", person.yaw_deg},
+                             {"face_detected", r.face_detected},
+                             {"valid", r.valid_count},
+                             {"seconds", r.seconds},
+                             {"stage1_seconds", align.seconds},
+                             {"landmarks", per}});
+    }
+    std::cout << "\nAll heads (mean / median / max, mm):\n\n| group | detected | stage-1 generic landmarks |\n|---|---|---|\n";
+    for (int g = 0; g < detect::kLandmarkGroupCount; ++g)
+      std::cout << "| " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << " | "
+                << cell(stats(group_err[static_cast<size_t>(g)])) << " | " << cell(stats(group_base[static_cast<size_t>(g)]))
+                << " |\n";
+    std::cout << "| all 68 | " << cell(stats(all_err)) << " | " << cell(stats(all_base)) << " |\n";
+    std::cout << "| 51 without the jaw | " << cell(stats(face_err)) << " | |\n";
+    std::cout << "\ninvalid (no surface): " << invalid_total << "\nper landmark mean (mm):";
+    for (int i = 0; i < detect::kFaceLandmarkCount; ++i)
+      std::cout << (i % 12 == 0 ? "\n  " : " ") << i << ":"
+                << (per_index_n[static_cast<size_t>(i)] ? fmt(per_index_sum[static_cast<size_t>(i)] / per_index_n[static_cast<size_t>(i)], 1) : "-");
+    std::cout << "\n";
+    if (!json_path.empty()) {
+      std::ofstream f(json_path);
+      f << out.dump(2) << "\n";
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "detect_quality: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,522 @@
+#include "headforge/detect/face_landmarks.h"
+
+#include <dlib/image_processing.h>
+#include <dlib/image_processing/frontal_face_detector.h>
+#include <dlib/image_transforms.h>
+#include <dlib/serialize.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/point_index.h"
+
+namespace headforge::detect {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::vector<std::string> make_names() {
+  std::vector<std::string> n;
+  char b[32];
+  for (int i = 0; i <= 16; ++i) {
+    std::snprintf(b, sizeof b, "jaw_%02d", i);
+    n.emplace_back(b);
+  }
+  for (const char* side : {"right", "left"})
+    for (int i = 0; i < 5; ++i) n.push_back(std::string("brow_") + side + "_" + std::to_string(i));
+  for (int i = 0; i < 4; ++i) n.push_back("nose_bridge_" + std::to_string(i));
+  for (int i = 0; i < 5; ++i) n.push_back("nose_base_" + std::to_string(i));
+  for (const char* side : {"right", "left"})
+    for (int i = 0; i < 6; ++i) n.push_back(std::string("eye_") + side + "_" + std::to_string(i));
+  for (int i = 0; i < 12; ++i) {
+    std::snprintf(b, sizeof b, "lip_outer_%02d", i);
+    n.emplace_back(b);
+  }
+  for (int i = 0; i < 8; ++i) n.push_back("lip_inner_" + std::to_string(i));
+  return n;
+}
+
+std::array<int, kFaceLandmarkCount> make_mirror() {
+  std::array<int, kFaceLandmarkCount> m{};
+  for (int i = 0; i < kFaceLandmarkCount; ++i) m[static_cast<size_t>(i)] = i;
+  auto pair = [&](int a, int b) {
+    m[static_cast<size_t>(a)] = b;
+    m[static_cast<size_t>(b)] = a;
+  };
+  for (int i = 0; i < 8; ++i) pair(i, 16 - i);        // jaw
+  for (int i = 0; i < 5; ++i) pair(17 + i, 26 - i);   // brows
+  pair(31, 35);                                       // nose base
+  pair(32, 34);
+  for (int i = 0; i < 4; ++i) pair(36 + i, 45 - i);   // eye corners and upper lids
+  pair(40, 47);                                       // lower lids
+  pair(41, 46);
+  for (int i = 0; i < 3; ++i) pair(48 + i, 54 - i);   // outer lip, upper
+  pair(55, 59);                                       // outer lip, lower
+  pair(56, 58);
+  pair(60, 64);                                       // inner lip
+  pair(61, 63);
+  pair(65, 67);
+  return m;
+}
+
+void check_options(const FaceLandmarkOptions& o) {
+  if (o.image_size < 64 || o.image_size > 4096) throw InvalidInput("face landmarks: image_size must be in 64..4096");
+  if (!(o.face_fraction > 0.05 && o.face_fraction <= 1.0))
+    throw InvalidInput("face landmarks: face_fraction must be in (0.05, 1]");
+  if (!(o.splat_spacings > 0.0) || !(o.depth_tolerance_mm > 0.0) || !(o.backproject_radius_px > 0.0) ||
+      !(o.shading_blur_px >= 0.0))
+    throw InvalidInput("face landmarks: splat_spacings, depth_tolerance_mm and backproject_radius_px must be positive");
+  for (double w : o.group_weights)
+    if (!(w >= 0.0) || !std::isfinite(w)) throw InvalidInput("face landmarks: group weights must be finite and >= 0");
+  if (!o.generic_up.allFinite() || !o.generic_forward.allFinite() || o.generic_up.norm() == 0.0 ||
+      o.generic_forward.norm() == 0.0 || o.generic_up.normalized().cross(o.generic_forward.normalized()).norm() < 1e-6)
+    throw InvalidInput("face landmarks: generic up and forward must be non-zero and not parallel");
+}
+
+viz::Rgb to_rgb(double r, double g, double b) {
+  auto c = [](double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); };
+  return {c(r), c(g), c(b)};
+}
+
+/// Separable Gaussian blur of the finite entries (normalised convolution:
+/// holes neither spread nor darken their neighbours).
+std::vector<double> blur_depth(const std::vector<double>& depth, int n, double sigma) {
+  if (sigma <= 0.0) return depth;
+  const int r = std::max(1, static_cast<int>(std::ceil(2.5 * sigma)));
+  std::vector<double> kernel(static_cast<size_t>(2 * r + 1));
+  for (int k = -r; k <= r; ++k) kernel[static_cast<size_t>(k + r)] = std::exp(-0.5 * k * k / (sigma * sigma));
+  const size_t N = static_cast<size_t>(n) * n;
+  double full = 0;
+  for (double kv : kernel) full += kv;
+  full *= full;
+  std::vector<double> sum(N, 0.0), wsum(N, 0.0), out(depth);
+  // horizontal
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      double s = 0, w = 0;
+      for (int k = -r; k <= r; ++k) {
+        const int xx = x + k;
+        if (xx < 0 || xx >= n) continue;
+        const double d = depth[static_cast<size_t>(y) * n + xx];
+        if (!std::isfinite(d)) continue;
+        s += kernel[static_cast<size_t>(k + r)] * d;
+        w += kernel[static_cast<size_t>(k + r)];
+      }
+      sum[static_cast<size_t>(y) * n + x] = s;
+      wsum[static_cast<size_t>(y) * n + x] = w;
+    }
+  // vertical
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const size_t i = static_cast<size_t>(y) * n + x;
+      double s = 0, w = 0;
+      for (int k = -r; k <= r; ++k) {
+        const int yy = y + k;
+        if (yy < 0 || yy >= n) continue;
+        const size_t j = static_cast<size_t>(yy) * n + x;
+        s += kernel[static_cast<size_t>(k + r)] * sum[j];
+        w += kernel[static_cast<size_t>(k + r)] * wsum[j];
+      }
+      // A gap is filled when most of its neighbourhood has depth.
+      if (std::isfinite(depth[i]) ? w > 0 : w > 0.6 * full) out[i] = s / w;
+    }
+  return out;
+}
+
+double overlap(const Eigen::Vector4d& a, const Eigen::Vector4d& b) {
+  const double ix = std::max(0.0, std::min(a[2], b[2]) - std::max(a[0], b[0]));
+  const double iy = std::max(0.0, std::min(a[3], b[3]) - std::max(a[1], b[1]));
+  const double inter = ix * iy;
+  const double area = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+  return area > 0 ? inter / area : 0.0;
+}
+
+}  // namespace
+
+LandmarkGroup landmark_group(int index) {
+  if (index < 0 || index >= kFaceLandmarkCount) throw InvalidInput("face landmark index out of range");
+  if (index <= 16) return LandmarkGroup::Jaw;
+  if (index <= 26) return LandmarkGroup::Brows;
+  if (index <= 35) return LandmarkGroup::Nose;
+  if (index <= 47) return LandmarkGroup::Eyes;
+  return LandmarkGroup::Mouth;
+}
+
+const char* landmark_group_name(LandmarkGroup group) {
+  switch (group) {
+    case LandmarkGroup::Jaw: return "jaw";
+    case LandmarkGroup::Brows: return "brows";
+    case LandmarkGroup::Nose: return "nose";
+    case LandmarkGroup::Eyes: return "eyes";
+    case LandmarkGroup::Mouth: return "mouth";
+  }
+  return "?";
+}
+
+const std::vector<std::string>& multipie68_names() {
+  static const std::vector<std::string> names = make_names();
+  return names;
+}
+
+const std::array<int, kFaceLandmarkCount>& multipie68_mirror() {
+  static const std::array<int, kFaceLandmarkCount> mirror = make_mirror();
+  return mirror;
+}
+
+RowMatX3d multipie68_positions(const TriMesh& control, const generic::Annotations& annotations) {
+  const generic::LandmarkSet* set = annotations.find_landmark_set("multipie68");
+  if (!set) throw InvalidInput("the generic head's annotations have no multipie68 landmark set");
+  const auto& names = multipie68_names();
+  if (set->landmarks != names)
+    throw InvalidInput("the generic head's multipie68 set does not list the 68 points in the Multi-PIE order");
+  RowMatX3d out(kFaceLandmarkCount, 3);
+  for (int i = 0; i < kFaceLandmarkCount; ++i) {
+    const generic::Landmark* l = annotations.find_landmark(names[static_cast<size_t>(i)]);
+    if (!l) throw InvalidInput("the generic head has no landmark " + names[static_cast<size_t>(i)]);
+    out.row(i) = generic::surface_position(control, l->point).transpose();
+  }
+  return out;
+}
+
+std::string default_model_path() {
+  if (const char* env = std::getenv(kModelPathEnv); env && *env) return env;
+  return kDebianModelPath;
+}
+
+Eigen::Vector3d FaceCamera::project(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d d = p - center;
+  return {0.5 * size + d.dot(right) * pixels_per_unit, 0.5 * size - d.dot(up) * pixels_per_unit, d.dot(view)};
+}
+
+Eigen::Vector3d FaceCamera::unproject(double x, double y, double depth) const {
+  return center + right * ((x - 0.5 * size) / pixels_per_unit) + up * ((0.5 * size - y) / pixels_per_unit) +
+         view * depth;
+}
+
+std::vector<std::pair<std::string, Eigen::Vector3d>> FaceLandmarkResult::targets(double min_weight) const {
+  std::vector<std::pair<std::string, Eigen::Vector3d>> out;
+  for (const FaceLandmark& l : landmarks)
+    if (l.valid && l.weight >= min_weight) out.emplace_back(l.name, l.position);
+  return out;
+}
+
+struct FaceLandmarkDetector::Impl {
+  FaceLandmarkOptions options;
+  dlib::shape_predictor predictor;
+  dlib::frontal_face_detector face_detector;
+  double load_seconds = 0.0;
+};
+
+FaceLandmarkDetector::FaceLandmarkDetector(const FaceLandmarkOptions& options) : impl_(std::make_unique<Impl>()) {
+  check_options(options);
+  impl_->options = options;
+  const auto t = Clock::now();
+  const std::string path = options.model_path.empty() ? default_model_path() : options.model_path;
+  impl_->options.model_path = path;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw IoError("the facial landmark model " + path +
+                  " does not exist (install Debian's libdlib-data, or give its path with " + kModelPathEnv + ")");
+  try {
+    dlib::deserialize(path) >> impl_->predictor;
+  } catch (const std::exception& e) {
+    throw IoError("the facial landmark model " + path + " could not be read as a dlib shape predictor (" + e.what() +
+                  ")");
+  }
+  if (impl_->predictor.num_parts() != static_cast<unsigned long>(kFaceLandmarkCount))
+    throw IoError("the facial landmark model " + path + " predicts " + std::to_string(impl_->predictor.num_parts()) +
+                  " points, not 68");
+  if (options.use_face_detector) impl_->face_detector = dlib::get_frontal_face_detector();
+  impl_->load_seconds = seconds_since(t);
+}
+
+FaceLandmarkDetector::~FaceLandmarkDetector() = default;
+FaceLandmarkDetector::FaceLandmarkDetector(FaceLandmarkDetector&&) noexcept = default;
+FaceLandmarkDetector& FaceLandmarkDetector::operator=(FaceLandmarkDetector&&) noexcept = default;
+const FaceLandmarkOptions& FaceLandmarkDetector::options() const { return impl_->options; }
+double FaceLandmarkDetector::load_seconds() const { return impl_->load_seconds; }
+
+FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
+                                                const RowMatX3d& generic_landmarks68) const {
+  const FaceLandmarkOptions& o = impl_->options;
+  const auto t_start = Clock::now();
+  FaceLandmarkResult result;
+  if (scan.size() < o.min_points)
+    throw InvalidInput("the scan has " + std::to_string(scan.size()) + " points; facial landmark detection needs at least " +
+                       std::to_string(o.min_points));
+  if (!scan.P.allFinite()) throw InvalidInput("the scan has non-finite point coordinates");
+  if (generic_landmarks68.rows() != kFaceLandmarkCount || !generic_landmarks68.allFinite())
+    throw InvalidInput("face landmarks: the generic landmarks must be 68 finite points");
+  if (!generic_to_scan.allFinite()) throw InvalidInput("face landmarks: the head pose is not finite");
+  const Eigen::Matrix3d A = generic_to_scan.topLeftCorner<3, 3>();
+  const Eigen::Vector3d tr = generic_to_scan.topRightCorner<3, 1>();
+  const double det = A.determinant();
+  if (!(std::abs(det) > 0.0) || !std::isfinite(det)) throw InvalidInput("face landmarks: the head pose is singular");
+  const double scale = std::cbrt(std::abs(det));  // scan units per generic unit
+
+  // ---- camera ----
+  FaceCamera& cam = result.camera;
+  const Eigen::Vector3d up = (A * o.generic_up.normalized()).normalized();
+  Eigen::Vector3d fwd = A * o.generic_forward.normalized();
+  fwd = (fwd - fwd.dot(up) * up).normalized();
+  if (!up.allFinite() || !fwd.allFinite()) throw InvalidInput("face landmarks: the head pose is singular");
+  cam.up = up;
+  cam.view = -fwd;
+  cam.right = cam.view.cross(cam.up);
+  cam.size = o.image_size;
+  RowMatX3d lm_scan(kFaceLandmarkCount, 3);
+  for (int i = 0; i < kFaceLandmarkCount; ++i)
+    lm_scan.row(i) = (A * generic_landmarks68.row(i).transpose() + tr).transpose();
+  cam.center = lm_scan.colwise().mean().transpose();
+  double xmin = kInf, xmax = -kInf;
+  for (int i = 0; i < kFaceLandmarkCount; ++i) {
+    const double x = (lm_scan.row(i).transpose() - cam.center).dot(cam.right);
+    xmin = std::min(xmin, x);
+    xmax = std::max(xmax, x);
+  }
+  if (!(xmax - xmin > 0.0)) throw InvalidInput("face landmarks: the generic landmarks have no width");
+  cam.pixels_per_unit = o.face_fraction * o.image_size / (xmax - xmin);
+  // Projected rectangle of the generic landmarks.
+  Eigen::Vector4d proj_rect(kInf, kInf, -kInf, -kInf);
+  for (int i = 0; i < kFaceLandmarkCount; ++i) {
+    const Eigen::Vector3d s = cam.project(lm_scan.row(i).transpose());
+    proj_rect[0] = std::min(proj_rect[0], s.x());
+    proj_rect[1] = std::min(proj_rect[1], s.y());
+    proj_rect[2] = std::max(proj_rect[2], s.x());
+    proj_rect[3] = std::max(proj_rect[3], s.y());
+  }
+
+  // ---- render ----
+  auto t = Clock::now();
+  const int n = o.image_size;
+  const size_t N = static_cast<size_t>(n) * n;
+  // Sample spacing and isolated points (outliers) from the 6 nearest neighbours.
+  const int k = std::min(7, scan.size());
+  const PointIndex index(scan.P);
+  const KnnResult knn = index.knn(scan.P, k);
+  std::vector<double> far(static_cast<size_t>(scan.size())), nearest(static_cast<size_t>(scan.size()));
+  for (int i = 0; i < scan.size(); ++i) {
+    far[static_cast<size_t>(i)] = std::sqrt(knn.sq_distances(i, k - 1));
+    nearest[static_cast<size_t>(i)] = std::sqrt(knn.sq_distances(i, std::min(1, k - 1)));
+  }
+  result.spacing_seconds = seconds_since(t);
+  std::vector<double> sorted = far;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+  const double median_far = sorted[sorted.size() / 2];
+  sorted = nearest;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+  const double spacing = sorted[sorted.size() / 2];
+  (void)spacing;
+  const double radius_px = std::max(0.75, o.splat_spacings * median_far * cam.pixels_per_unit);
+  result.splat_radius_px = radius_px;
+  std::vector<double> depth(N, kInf);
+  std::vector<int> owner(N, -1);  // point whose splat is nearest
+  std::vector<int> centre(N, -1);  // nearest point whose centre falls in the pixel
+  std::vector<double> centre_depth(N, kInf);
+  const int r = static_cast<int>(std::ceil(radius_px));
+  for (int i = 0; i < scan.size(); ++i) {
+    if (far[static_cast<size_t>(i)] > 4.0 * median_far) continue;  // isolated: an outlier
+    const Eigen::Vector3d s = cam.project(scan.P.row(i).transpose());
+    const int cx = static_cast<int>(std::floor(s.x())), cy = static_cast<int>(std::floor(s.y()));
+    if (cx < -r || cy < -r || cx >= n + r || cy >= n + r) continue;
+    ++result.splatted_points;
+    if (cx >= 0 && cy >= 0 && cx < n && cy < n) {
+      const size_t c = static_cast<size_t>(cy) * n + cx;
+      if (s.z() < centre_depth[c]) {
+        centre_depth[c] = s.z();
+        centre[c] = i;
+      }
+    }
+    for (int y = std::max(0, cy - r); y <= std::min(n - 1, cy + r); ++y)
+      for (int x = std::max(0, cx - r); x <= std::min(n - 1, cx + r); ++x) {
+        const double dx = x + 0.5 - s.x(), dy = y + 0.5 - s.y();
+        if (dx * dx + dy * dy > radius_px * radius_px) continue;
+        const size_t p = static_cast<size_t>(y) * n + x;
+        if (s.z() < depth[p]) {
+          depth[p] = s.z();
+          owner[p] = i;
+        }
+      }
+  }
+  if (result.splatted_points == 0) throw ProcessingError("face landmarks: no scan point falls into the face picture");
+  const double tol = o.depth_tolerance_mm * scale;
+  // Visibility: where the splats leave a gap, the far side of the head shows
+  // through; a pixel much deeper than the nearest surface around it is such a
+  // gap and is cleared (then filled by the smoothing below).
+  {
+    const int w = std::max(2, 2 * r);
+    std::vector<double> rowmin(N, kInf), localmin(N, kInf);
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        double m = kInf;
+        for (int xx = std::max(0, x - w); xx <= std::min(n - 1, x + w); ++xx) m = std::min(m, depth[static_cast<size_t>(y) * n + xx]);
+        rowmin[static_cast<size_t>(y) * n + x] = m;
+      }
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        double m = kInf;
+        for (int yy = std::max(0, y - w); yy <= std::min(n - 1, y + w); ++yy) m = std::min(m, rowmin[static_cast<size_t>(yy) * n + x]);
+        localmin[static_cast<size_t>(y) * n + x] = m;
+      }
+    for (size_t p = 0; p < N; ++p)
+      if (std::isfinite(depth[p]) && depth[p] > localmin[p] + 4.0 * tol) {
+        depth[p] = kInf;
+        owner[p] = -1;
+      }
+  }
+  // Shading: normals of the smoothed depth buffer.
+  const std::vector<double> smooth = blur_depth(depth, n, o.shading_blur_px);
+  const bool colours = o.use_colors && scan.has_colors();
+  const Eigen::Vector3d light = Eigen::Vector3d(-0.2, 0.5, 1.0).normalized();  // camera frame: right, up, toward
+  viz::Image render(n, n, viz::Rgb{30, 30, 30});
+  auto dz = [&](int x, int y) { return smooth[static_cast<size_t>(y) * n + x]; };
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const double d0 = dz(x, y);
+      if (!std::isfinite(d0)) continue;
+      auto slope = [&](int x1, int y1, int x2, int y2, double& g) {
+        const bool a = x1 >= 0 && y1 >= 0 && x1 < n && y1 < n && std::isfinite(dz(x1, y1)) &&
+                       std::abs(dz(x1, y1) - d0) < tol;
+        const bool b = x2 >= 0 && y2 >= 0 && x2 < n && y2 < n && std::isfinite(dz(x2, y2)) &&
+                       std::abs(dz(x2, y2) - d0) < tol;
+        if (a && b) g = 0.5 * (dz(x2, y2) - dz(x1, y1));
+        else if (b) g = dz(x2, y2) - d0;
+        else if (a) g = d0 - dz(x1, y1);
+        else g = 0.0;
+        g *= cam.pixels_per_unit;
+      };
+      double gx = 0, gy = 0;
+      slope(x - 1, y, x + 1, y, gx);  // depth per unit to the right
+      slope(x, y - 1, x, y + 1, gy);  // depth per unit downwards
+      const Eigen::Vector3d nrm = Eigen::Vector3d(gx, -gy, 1.0).normalized();
+      const double shade = 0.12 + 0.88 * std::max(0.0, nrm.dot(light));
+      Eigen::Vector3d base(225.0, 190.0, 165.0);
+      const int own = owner[static_cast<size_t>(y) * n + x];
+      if (colours && own >= 0) base = 255.0 * scan.C.row(own).transpose();
+      const double f = colours ? 0.35 + 0.65 * shade : shade;
+      render.set(x, y, to_rgb(base.x() * f, base.y() * f, base.z() * f));
+    }
+  result.render_seconds = seconds_since(t);
+
+  // ---- face rectangle ----
+  t = Clock::now();
+  dlib::array2d<dlib::rgb_pixel> img(n, n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const viz::Rgb c = render.at(x, y);
+      img[y][x] = dlib::rgb_pixel(c.r, c.g, c.b);
+    }
+  result.rectangle = proj_rect;
+  if (o.use_face_detector) {
+    const std::vector<dlib::rectangle> faces = impl_->face_detector(img);
+    double best = 0.0;
+    for (const dlib::rectangle& f : faces) {
+      const Eigen::Vector4d rf(static_cast<double>(f.left()), static_cast<double>(f.top()),
+                               static_cast<double>(f.right()), static_cast<double>(f.bottom()));
+      const double ov = overlap(rf, proj_rect);
+      if (ov >= o.min_detection_overlap && ov > best) {
+        best = ov;
+        result.rectangle = rf;
+        result.face_detected = true;
+      }
+    }
+    if (!result.face_detected)
+      result.warnings.push_back(faces.empty() ? "no face found on the render; using the generic head's landmarks' rectangle"
+                                              : "the faces found on the render are not where the generic head's face is; "
+                                                "using its landmarks' rectangle");
+  }
+  result.detect_seconds = seconds_since(t);
+
+  // ---- shape prediction ----
+  t = Clock::now();
+  const Eigen::Vector4d& rc = result.rectangle;
+  const dlib::rectangle rect(std::lround(rc[0]), std::lround(rc[1]), std::lround(rc[2]), std::lround(rc[3]));
+  const dlib::full_object_detection shape = impl_->predictor(img, rect);
+  std::vector<Eigen::Vector2d> px(kFaceLandmarkCount), spread(kFaceLandmarkCount, Eigen::Vector2d::Zero());
+  for (int i = 0; i < kFaceLandmarkCount; ++i)
+    px[static_cast<size_t>(i)] = Eigen::Vector2d(static_cast<double>(shape.part(static_cast<unsigned long>(i)).x()),
+                                                 static_cast<double>(shape.part(static_cast<unsigned long>(i)).y()));
+  if (o.mirror_average) {
+    dlib::array2d<dlib::rgb_pixel> flipped;
+    dlib::flip_image_left_right(img, flipped);
+    const long W = n - 1;
+    const dlib::rectangle frect(W - rect.right(), rect.top(), W - rect.left(), rect.bottom());
+    const dlib::full_object_detection fs = impl_->predictor(flipped, frect);
+    const auto& mirror = multipie68_mirror();
+    for (int i = 0; i < kFaceLandmarkCount; ++i) {
+      const dlib::point q = fs.part(static_cast<unsigned long>(mirror[static_cast<size_t>(i)]));
+      const Eigen::Vector2d m(static_cast<double>(W - q.x()), static_cast<double>(q.y()));
+      spread[static_cast<size_t>(i)] = m - px[static_cast<size_t>(i)];
+      px[static_cast<size_t>(i)] = 0.5 * (px[static_cast<size_t>(i)] + m);
+    }
+  }
+  result.predict_seconds = seconds_since(t);
+
+  // ---- back-projection ----
+  t = Clock::now();
+  const auto& names = multipie68_names();
+  // At least the splat radius: on sparse scans a pixel's own point may be a
+  // splat away.
+  const double bradius = std::max(o.backproject_radius_px, radius_px);
+  const int br = static_cast<int>(std::ceil(bradius));
+  for (int i = 0; i < kFaceLandmarkCount; ++i) {
+    FaceLandmark l;
+    l.index = i;
+    l.name = names[static_cast<size_t>(i)];
+    l.group = landmark_group(i);
+    // dlib's points are pixel indices; their centres are at +0.5.
+    l.pixel = px[static_cast<size_t>(i)] + Eigen::Vector2d(0.5, 0.5);
+    l.spread_px = spread[static_cast<size_t>(i)].norm();
+    std::vector<double> depths;
+    const int cx = static_cast<int>(std::floor(l.pixel.x())), cy = static_cast<int>(std::floor(l.pixel.y()));
+    for (int y = cy - br; y <= cy + br; ++y)
+      for (int x = cx - br; x <= cx + br; ++x) {
+        if (x < 0 || y < 0 || x >= n || y >= n) continue;
+        const double dx = x + 0.5 - l.pixel.x(), dy = y + 0.5 - l.pixel.y();
+        if (dx * dx + dy * dy > bradius * bradius) continue;
+        const size_t p = static_cast<size_t>(y) * n + x;
+        if (centre[p] >= 0 && std::isfinite(smooth[p]) && std::abs(centre_depth[p] - smooth[p]) <= tol)
+          depths.push_back(centre_depth[p]);
+      }
+    if (!depths.empty()) {
+      std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
+      l.position = cam.unproject(l.pixel.x(), l.pixel.y(), depths[depths.size() / 2]);
+      l.valid = true;
+      l.weight = o.group_weights[static_cast<size_t>(l.group)];
+      ++result.valid_count;
+    }
+    result.landmarks.push_back(l);
+  }
+  result.backproject_seconds = seconds_since(t);
+
+  // ---- picture for people ----
+  result.render = render;
+  result.image = render;
+  result.image.draw_rect(static_cast<int>(rc[0]), static_cast<int>(rc[1]), static_cast<int>(rc[2]),
+                         static_cast<int>(rc[3]), result.face_detected ? viz::kCyan : viz::kOrange);
+  for (const FaceLandmark& l : result.landmarks)
+    result.image.draw_disc(l.pixel.x(), l.pixel.y(), 2.0, l.valid ? viz::kGreen : viz::kRed);
+  result.load_seconds = 0.0;
+  result.seconds = seconds_since(t_start);
+  return result;
+}
+
+FaceLandmarkResult detect_face_landmarks(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
+                                         const RowMatX3d& generic_landmarks68, const FaceLandmarkOptions& options) {
+  const FaceLandmarkDetector detector(options);
+  FaceLandmarkResult r = detector.detect(scan, generic_to_scan, generic_landmarks68);
+  r.load_seconds = detector.load_seconds();
+  r.seconds += r.load_seconds;
+  return r;
+}
+
+}  // namespace headforge::detect

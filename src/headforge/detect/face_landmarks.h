@@ -1,0 +1,222 @@
+#pragma once
+// The 68 facial landmarks (Multi-PIE / iBUG order, the generic head's
+// "multipie68" set) detected automatically on a scan.
+//
+// Method
+//  1. View. The head frame comes from the generic model's pose on the scan
+//     (the generic → scan affine transform of the initial alignment,
+//     fit/initial_alignment.h): up and facing directions are the transformed
+//     generic axes, the image centre is the centre of the generic head's 68
+//     landmarks placed on the scan. The camera is orthographic, in front of
+//     the face, looking back along the facing direction, with the subject's
+//     left on the image's right (a photograph of the person).
+//  2. Render. Every scan point is a disc (splat) of a radius from the
+//     median sample spacing, written into a depth buffer; the nearest
+//     surface wins. The picture is the depth buffer shaded by its own
+//     normals (Lambert, a light above the camera), since the scans of most
+//     heads carry no colour; with per-point colours the colour of the
+//     nearest point is used, shaded the same way.
+//  3. Predict. dlib's frontal face detector looks for the face; the
+//     detection overlapping the rectangle of the generic head's landmarks
+//     projected into the picture is kept, otherwise that projected
+//     rectangle is used. dlib's 68-point shape predictor (an ensemble of
+//     regression trees, Kazemi and Sullivan 2014, trained on iBUG 300-W)
+//     places the points inside the rectangle. With `mirror_average` the
+//     picture is also flipped left–right, predicted again, and each point
+//     averaged with its mirror partner's flipped prediction (halves the
+//     bias of the predictor on renders).
+//  4. Back-project. Each 2-D point is taken to the scan surface along its
+//     pixel ray: the scan points whose pixel lies within
+//     `backproject_radius_px` of it and which are at the front (within
+//     `depth_tolerance` of the depth buffer) give the depth (their median);
+//     the landmark is the point of the ray at that depth. A point with no
+//     front scan point near it (a hole) gets no landmark (valid = false).
+//
+// The jaw points (0–16) lie on the face's outline in a frontal picture, not
+// on fixed skin points: they are the least reliable (docs/detect.md has the
+// measured errors per group). `group_weights` gives each group a weight for
+// fitting; a weight of 0 marks the group as not to be used.
+//
+// Errors: IoError when the model file is missing or unreadable (naming it);
+// InvalidInput for a scan with fewer than `min_points` points, non-finite
+// coordinates, a singular pose, or generic landmarks that are not 68×3;
+// ProcessingError when no point falls into the picture.
+#include <Eigen/Core>
+#include <array>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "headforge/core/mesh.h"
+#include "headforge/generic/annotations.h"
+#include "headforge/viz/image.h"
+
+namespace headforge::detect {
+
+/// Number of Multi-PIE landmarks.
+inline constexpr int kFaceLandmarkCount = 68;
+
+/// Groups of the 68 points: jaw 0–16, brows 17–26, nose 27–35, eyes 36–47,
+/// mouth 48–67.
+enum class LandmarkGroup : int { Jaw = 0, Brows = 1, Nose = 2, Eyes = 3, Mouth = 4 };
+inline constexpr int kLandmarkGroupCount = 5;
+LandmarkGroup landmark_group(int index);
+/// "jaw", "brows", "nose", "eyes", "mouth".
+const char* landmark_group_name(LandmarkGroup group);
+
+/// The generic head's names of the 68 points in their order (jaw_00 …
+/// jaw_16, brow_right_0 …, nose_bridge_0 …, nose_base_0 …, eye_right_0 …,
+/// eye_left_0 …, lip_outer_00 … lip_outer_11, lip_inner_0 … lip_inner_7;
+/// "right" is the subject's right, the image's left).
+const std::vector<std::string>& multipie68_names();
+
+/// The index of each point's left–right mirror partner (an involution).
+const std::array<int, kFaceLandmarkCount>& multipie68_mirror();
+
+/// The 68 points of the annotations' "multipie68" set on a control mesh
+/// (68×3, in the mesh's frame). Throws InvalidInput when the set or one of
+/// its landmarks is missing or the set does not have the names above.
+RowMatX3d multipie68_positions(const TriMesh& control, const generic::Annotations& annotations);
+
+/// Environment variable that overrides the default model path.
+inline constexpr const char* kModelPathEnv = "HEADFORGE_DLIB_LANDMARK_MODEL";
+/// Debian libdlib-data's trained 68-point predictor.
+inline constexpr const char* kDebianModelPath = "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+/// $HEADFORGE_DLIB_LANDMARK_MODEL when set and not empty, else the Debian path.
+std::string default_model_path();
+
+struct FaceLandmarkOptions {
+  /// The dlib shape predictor file (empty: default_model_path()).
+  std::string model_path;
+  /// Picture size (square, pixels).
+  int image_size = 400;
+  /// Width of the generic landmarks' box (jaw to jaw) as a fraction of the
+  /// picture width. 0.5: a face about 200 pixels wide, the size of the
+  /// faces of iBUG 300-W the predictor was trained on.
+  double face_fraction = 0.5;
+  /// Splat radius = splat_spacings × the median distance of a point to its
+  /// 6th nearest neighbour (at least 0.75 pixel): closes the surface
+  /// between neighbouring points.
+  double splat_spacings = 1.0;
+  /// Scan points further than this (fraction of the generic head's scale
+  /// on the scan, i.e. millimetres for a millimetre scan) behind the depth
+  /// buffer at their pixel are hidden (back-projection and colours).
+  double depth_tolerance_mm = 3.0;
+  /// Back-projection neighbourhood of a landmark pixel (at least the splat
+  /// radius).
+  double backproject_radius_px = 1.5;
+  /// Smoothing of the depth buffer before shading (Gaussian σ in pixels):
+  /// the scanner's noise would otherwise speckle the normals.
+  double shading_blur_px = 1.5;
+  /// Use dlib's frontal face detector (else the projected rectangle only).
+  bool use_face_detector = true;
+  /// A detection is used when its overlap (intersection over union) with
+  /// the projected rectangle is at least this.
+  double min_detection_overlap = 0.3;
+  /// Also predict on the mirrored picture and average (see the method).
+  bool mirror_average = true;
+  /// Use the scan's colours when it has them (else normal shading only).
+  bool use_colors = true;
+  /// Weight of each group for fitting (0: do not use), in the order of
+  /// LandmarkGroup. Defaults from the errors measured on typical scans of
+  /// random ICT heads (docs/detect.md): the jaw outline is off by several
+  /// millimetres and left out.
+  std::array<double, kLandmarkGroupCount> group_weights = {0.0, 1.0, 1.0, 1.0, 1.0};
+  /// The generic model's up and facing directions (headforge's frame).
+  Eigen::Vector3d generic_up = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d generic_forward = Eigen::Vector3d::UnitZ();
+  /// Smallest number of scan points accepted.
+  int min_points = 100;
+};
+
+/// One detected landmark.
+struct FaceLandmark {
+  int index = 0;         ///< 0..67
+  std::string name;      ///< generic head's name
+  LandmarkGroup group = LandmarkGroup::Jaw;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< in `image` (x right, y down)
+  /// Scan coordinates; meaningful only when valid.
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  /// A front scan point was found near the pixel.
+  bool valid = false;
+  /// Distance (pixels) between the prediction on the picture and the
+  /// flipped prediction on the mirrored picture (0 without mirror_average):
+  /// large where the predictor is unsure.
+  double spread_px = 0.0;
+  /// Fitting weight: the group's weight for a valid point, 0 otherwise.
+  double weight = 0.0;
+};
+
+/// The camera of the picture (orthographic).
+struct FaceCamera {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< scan point at the picture's centre
+  Eigen::Vector3d right = Eigen::Vector3d::UnitX();  ///< image x (subject's left)
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();     ///< image −y
+  Eigen::Vector3d view = -Eigen::Vector3d::UnitZ();  ///< direction the camera looks (into the face)
+  double pixels_per_unit = 1.0;
+  int size = 0;
+  /// Pixel (x right, y down) and depth along `view` of a scan point.
+  Eigen::Vector3d project(const Eigen::Vector3d& p) const;
+  /// Scan point at a pixel and depth.
+  Eigen::Vector3d unproject(double x, double y, double depth) const;
+};
+
+struct FaceLandmarkResult {
+  std::vector<FaceLandmark> landmarks;  ///< 68, in order
+  /// The rendered picture with the rectangle and the points drawn (green:
+  /// valid, red: no surface), for people to look at.
+  viz::Image image;
+  /// The picture the predictor saw (no drawing).
+  viz::Image render;
+  FaceCamera camera;
+  /// Face rectangle used (pixels, x0 y0 x1 y1) and whether it came from
+  /// dlib's face detector (false: projected generic landmarks).
+  Eigen::Vector4d rectangle = Eigen::Vector4d::Zero();
+  bool face_detected = false;
+  int valid_count = 0;
+  int splatted_points = 0;
+  double splat_radius_px = 0.0;
+  /// Seconds: model loading (0 when a loaded detector was reused),
+  /// rendering, face detection, shape prediction, back-projection, total.
+  /// (spacing_seconds: the neighbour search inside rendering.)
+  double load_seconds = 0.0, spacing_seconds = 0.0, render_seconds = 0.0, detect_seconds = 0.0, predict_seconds = 0.0,
+         backproject_seconds = 0.0, seconds = 0.0;
+  std::vector<std::string> warnings;
+
+  /// (name, position) of the valid landmarks with weight ≥ min_weight, the
+  /// form FitOptions::landmarks takes.
+  std::vector<std::pair<std::string, Eigen::Vector3d>> targets(double min_weight = 1e-12) const;
+};
+
+/// The loaded predictor and face detector, reusable over many scans (the
+/// model file is 100 MB and takes about a second to read). Thread safety:
+/// detect() may not be called concurrently on one object.
+class FaceLandmarkDetector {
+ public:
+  /// Reads options.model_path (or the default). Throws IoError when the
+  /// file is missing or is not a dlib shape predictor.
+  explicit FaceLandmarkDetector(const FaceLandmarkOptions& options = {});
+  ~FaceLandmarkDetector();
+  FaceLandmarkDetector(FaceLandmarkDetector&&) noexcept;
+  FaceLandmarkDetector& operator=(FaceLandmarkDetector&&) noexcept;
+
+  /// Detects the landmarks on `scan`, given the generic head's pose on it
+  /// (x_scan = generic_to_scan · [x_generic; 1]) and the generic head's 68
+  /// landmarks (68×3, generic frame, multipie68 order).
+  FaceLandmarkResult detect(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
+                            const RowMatX3d& generic_landmarks68) const;
+
+  const FaceLandmarkOptions& options() const;
+  double load_seconds() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// One-shot: loads the model and detects.
+FaceLandmarkResult detect_face_landmarks(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
+                                         const RowMatX3d& generic_landmarks68, const FaceLandmarkOptions& options = {});
+
+}  // namespace headforge::detect

@@ -1,0 +1,170 @@
+// Facial landmark detection on scans: names and mirror map against the
+// generic head's annotations, error handling, and the detected nose tip,
+// eye corners and mouth corners on a simulated scan of the ICT neutral head.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "headforge/core/errors.h"
+#include "headforge/detect/face_landmarks.h"
+#include "headforge/fit/generic_model.h"
+#include "headforge/fit/initial_alignment.h"
+#include "headforge/generic/generic_head.h"
+#include "headforge/generic/ict_source.h"
+#include "headforge/io/landmarks_io.h"
+#include "headforge/scansim/scan_sim.h"
+#include "helpers.h"
+
+namespace headforge {
+namespace {
+
+#define HEADFORGE_REQUIRE_DLIB_MODEL()                                                                  \
+  do {                                                                                                  \
+    if (!std::filesystem::exists(detect::default_model_path()))                                         \
+      GTEST_SKIP() << "dlib landmark model " << detect::default_model_path()                            \
+                   << " not found (install libdlib-data or set " << detect::kModelPathEnv << ")";       \
+  } while (0)
+
+TEST(FaceLandmarks, NamesAndMirrorMatchTheGenericHead) {
+  const generic::GenericHead head = generic::load_generic_head();
+  const generic::LandmarkSet* set = head.annotations.find_landmark_set("multipie68");
+  ASSERT_NE(set, nullptr);
+  EXPECT_EQ(set->landmarks, detect::multipie68_names());
+  const auto& mirror = detect::multipie68_mirror();
+  const auto& names = detect::multipie68_names();
+  for (int i = 0; i < detect::kFaceLandmarkCount; ++i) {
+    EXPECT_EQ(mirror[static_cast<size_t>(mirror[static_cast<size_t>(i)])], i);
+    const generic::Landmark* l = head.annotations.find_landmark(names[static_cast<size_t>(i)]);
+    ASSERT_NE(l, nullptr);
+    // The asset's own mirror partner must be the partner of the 68-point map.
+    EXPECT_EQ(l->mirror, names[static_cast<size_t>(mirror[static_cast<size_t>(i)])]) << names[static_cast<size_t>(i)];
+  }
+  EXPECT_EQ(detect::landmark_group(16), detect::LandmarkGroup::Jaw);
+  EXPECT_EQ(detect::landmark_group(17), detect::LandmarkGroup::Brows);
+  EXPECT_EQ(detect::landmark_group(35), detect::LandmarkGroup::Nose);
+  EXPECT_EQ(detect::landmark_group(47), detect::LandmarkGroup::Eyes);
+  EXPECT_EQ(detect::landmark_group(48), detect::LandmarkGroup::Mouth);
+  EXPECT_THROW(detect::landmark_group(68), InvalidInput);
+  const RowMatX3d p = detect::multipie68_positions(head.control, head.annotations);
+  EXPECT_EQ(p.rows(), 68);
+  // Subject's right (jaw_00) at -x, the nose tip in front of the eye corners.
+  EXPECT_LT(p(0, 0), 0.0);
+  EXPECT_GT(p(30, 2), p(36, 2));
+}
+
+TEST(FaceLandmarks, MissingModelFileIsAnIoErrorNamingIt) {
+  detect::FaceLandmarkOptions o;
+  o.model_path = "/nonexistent/folder/predictor.dat";
+  try {
+    detect::FaceLandmarkDetector d(o);
+    FAIL() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/folder/predictor.dat"), std::string::npos);
+  }
+  // A file that is not a predictor.
+  test::TempDir tmp;
+  test::write_text(tmp / "bad.dat", "not a model");
+  o.model_path = (tmp / "bad.dat").string();
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, IoError);
+  // The environment override.
+  setenv(detect::kModelPathEnv, "/somewhere/else.dat", 1);
+  EXPECT_EQ(detect::default_model_path(), "/somewhere/else.dat");
+  unsetenv(detect::kModelPathEnv);
+  EXPECT_EQ(detect::default_model_path(), detect::kDebianModelPath);
+}
+
+TEST(FaceLandmarks, BadInputIsRefused) {
+  HEADFORGE_REQUIRE_DLIB_MODEL();
+  const generic::GenericHead head = generic::load_generic_head();
+  const RowMatX3d g68 = detect::multipie68_positions(head.control, head.annotations);
+  const detect::FaceLandmarkDetector d;
+  PointCloud few;
+  few.P = head.control.V.topRows(50);
+  EXPECT_THROW(d.detect(few, Eigen::Matrix4d::Identity(), g68), InvalidInput);
+  PointCloud cloud;
+  cloud.P = head.control.V;
+  PointCloud nan = cloud;
+  nan.P(3, 1) = std::nan("");
+  EXPECT_THROW(d.detect(nan, Eigen::Matrix4d::Identity(), g68), InvalidInput);
+  EXPECT_THROW(d.detect(cloud, Eigen::Matrix4d::Identity(), g68.topRows(67)), InvalidInput);
+  Eigen::Matrix4d singular = Eigen::Matrix4d::Identity();
+  singular(2, 2) = 0.0;
+  EXPECT_THROW(d.detect(cloud, singular, g68), InvalidInput);
+  detect::FaceLandmarkOptions o;
+  o.image_size = 10;
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
+}
+
+TEST(FaceLandmarks, IctNeutralTypicalScan) {
+  HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
+  HEADFORGE_REQUIRE_DLIB_MODEL();
+  generic::IctHead ict = generic::load_ict_head(obj.parent_path());
+  // Placed somewhere else, turned by 30° (the detector sees what stage 1 finds).
+  const Eigen::Isometry3d place =
+      Eigen::Translation3d(40, -20, 300) * Eigen::AngleAxisd(30.0 * M_PI / 180.0, Eigen::Vector3d::UnitY());
+  generic::place_ict_head(ict, place);
+  const TriMesh surface = generic::ict_scan_surface(ict);
+  // The typical scan at the benchmark's density (fewer points under the
+  // sanitizers: the bounds below hold at 100k too, measured 1.2–2.4 mm).
+  scansim::ScanOptions so = scansim::preset_options(scansim::Preset::Typical, test::sanitized_build() ? 100000 : 300000, 3);
+  so.head_to_mesh = place;
+  const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+  PointCloud cloud = scan.cloud;
+  cloud.scalars.clear();
+  const generic::GenericHead head = generic::load_generic_head();
+  const fit::FitModel model = fit::fit_model_from(head);
+  fit::SilhouetteAlignOptions ao;
+  ao.clip_planes = model.clip_planes;
+  const fit::SilhouetteAlignResult align = fit::align_silhouettes(model.control, cloud, ao);
+  const RowMatX3d g68 = detect::multipie68_positions(head.control, head.annotations);
+  const detect::FaceLandmarkResult r = detect::detect_face_landmarks(cloud, align.transform, g68);
+  ASSERT_EQ(r.landmarks.size(), 68u);
+  EXPECT_TRUE(r.face_detected);
+  EXPECT_EQ(r.image.width(), 400);
+  // Nose tip, the four eye corners, the two mouth corners.
+  for (int i : {30, 36, 39, 42, 45, 48, 54}) {
+    const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(i)];
+    ASSERT_TRUE(l.valid) << l.name;
+    const double e = (l.position - ict.skin.V.row(ict.landmarks68[static_cast<size_t>(i)]).transpose()).norm();
+    // Measured on this scan: 0.6–3.9 mm (bench/detect_quality on random
+    // heads: eye corners up to 6.5 mm); 7 mm is a third of an eye's width,
+    // far below what a misplaced feature gives (the stage-1 generic
+    // landmarks are 4–10 mm off, a wrong view 20+ mm).
+    EXPECT_LT(e, 7.0) << l.name;
+  }
+  // The jaw group carries no weight by default; the rest does.
+  for (const detect::FaceLandmark& l : r.landmarks) {
+    if (!l.valid) continue;
+    EXPECT_EQ(l.weight > 0.0, l.group != detect::LandmarkGroup::Jaw) << l.name;
+  }
+  const auto targets = r.targets();
+  EXPECT_GE(targets.size(), 40u);
+}
+
+TEST(FaceLandmarks, CliWritesLandmarksThatFitReads) {
+  HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
+  HEADFORGE_REQUIRE_DLIB_MODEL();
+  test::TempDir tmp;
+  // Usage and bad input.
+  EXPECT_EQ(test::run_cli("landmarks").exit_code, 1);
+  EXPECT_EQ(test::run_cli("landmarks " + (tmp / "missing.ply").string() + " -o " + (tmp / "l.json").string()).exit_code, 2);
+  const auto bad_model = test::run_cli("landmarks " + obj.string() + " -o " + (tmp / "l.json").string() +
+                                       " --model " + (tmp / "none.dat").string());
+  EXPECT_EQ(bad_model.exit_code, 2);
+  EXPECT_NE(bad_model.output.find("none.dat"), std::string::npos);
+  const auto scan = test::run_cli("scan-sim " + obj.string() + " -o " + (tmp / "scan.ply").string() +
+                                  " --preset typical --points 60000 --quiet");
+  ASSERT_EQ(scan.exit_code, 0) << scan.output;
+  const auto run = test::run_cli("landmarks " + (tmp / "scan.ply").string() + " -o " + (tmp / "l.json").string() +
+                                 " --image " + (tmp / "l.png").string() + " --json " + (tmp / "r.json").string());
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_TRUE(std::filesystem::exists(tmp / "l.png"));
+  EXPECT_TRUE(std::filesystem::exists(tmp / "r.json"));
+  const align::LandmarkSet set = io::read_landmarks(tmp / "l.json");
+  EXPECT_GE(set.size(), 30);
+  EXPECT_GE(set.find("nose_base_2"), 0);
+}
+
+}  // namespace
+}  // namespace headforge
