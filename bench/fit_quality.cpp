@@ -84,11 +84,42 @@ nlohmann::json stats_json(const Stats& s) {
   return {{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"count", s.count}};
 }
 
+const char* const kRegions[] = {"eyes", "brows", "nose", "mouth", "jaw", "cheeks", "ears", "forehead", "rest"};
+constexpr int kNumRegions = 9;
+constexpr double kRegionMm = 20.0;
+
+int landmark_region(const std::string& n) {
+  auto starts = [&](const char* p) { return n.rfind(p, 0) == 0; };
+  if (starts("eye_")) return 0;
+  if (starts("brow_") || n == "glabella") return 1;
+  if (starts("nose_") || n == "nasion" || n == "rhinion" || n == "pronasale" || n == "subnasale") return 2;
+  if (starts("lip_") || n == "stomion" || starts("labrale_") || n == "mid_philtrum") return 3;
+  if (starts("jaw_") || starts("gonion") || n == "pogonion" || n == "gnathion" || n == "menton" ||
+      n == "mentolabial_sulcus")
+    return 4;
+  if (starts("zygion")) return 5;
+  if (starts("ear_") || starts("preauricular")) return 6;
+  return -1;
+}
+
 /// Everything measured on one fit.
 struct Measured {
   std::string name;
   double seconds = 0;
   Stats skin, face, lm68, skin_covered, face_covered;
+  /// Per stage (control mesh after stages 1-3, the finest level): covered
+  /// face mean, 68-landmark mean, and per region the covered mean error and
+  /// the length of the mean error vector (a consistent slide shows as a
+  /// mean vector nearly as long as the mean error) with its head-frame
+  /// components (x left, y up, z forward).
+  struct StageCorr {
+    std::string stage;
+    double face_covered = 0, lm68 = 0;
+    double region_mean[kNumRegions] = {};
+    Eigen::Vector3d region_vec[kNumRegions];
+    int region_count[kNumRegions] = {};
+  };
+  std::vector<StageCorr> stage_corr;
   double surface_mean_mm = 0, surface_max_mm = 0, surface_mean_pct = 0, surface_max_pct = 0;
   double scan_diagonal = 0;
   std::string stage_table;
@@ -108,7 +139,13 @@ struct Context {
   /// the neck, the eye and mouth openings' inner rims) carry the asset's
   /// own offset into every fit.
   std::vector<char> covered;
+  /// Region of every ICT skin vertex (index into kRegions): the region of
+  /// the nearest annotated landmark on the ICT neutral when it is within
+  /// kRegionMm, else forehead (face vertices above the brows) or rest.
+  std::vector<int> region;
 };
+
+
 
 constexpr double kCoveredMm = 2.0;
 
@@ -116,12 +153,19 @@ constexpr double kCoveredMm = 2.0;
 /// M · truth coordinates) and measures it against the true head.
 Measured fit_and_measure(const Context& ctx, const std::string& name, const PointCloud& cloud,
                          const Eigen::Affine3d& scan_from_truth, const generic::IctHead& truth,
-                         const TriMesh& truth_skin_mesh) {
+                         const TriMesh& truth_skin_mesh, const Eigen::Matrix3d& head_from_truth,
+                         const fit::FitOptions& base, bool exact_landmarks) {
   Measured m;
   m.name = name;
   fit::FitResult r;
+  fit::FitOptions options = base;
+  if (exact_landmarks)
+    // The 68 landmarks' true positions (the peers' condition: exact, noise-free).
+    for (size_t k = 0; k < ctx.lm_points.size(); ++k)
+      options.landmarks.emplace_back(ctx.lm_points[k].name,
+                                     scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose()));
   try {
-    r = fit::fit_scan(ctx.model, cloud, fit::FitOptions{});
+    r = fit::fit_scan(ctx.model, cloud, options);
   } catch (const std::exception& e) {
     m.failure = e.what();
     return m;
@@ -144,6 +188,58 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
     ict = fit::locate_on_control(r.control, ctx.ict_points);
     lm = fit::locate_on_control(r.control, ctx.lm_points);
     finest = r.control;
+  }
+  // Correspondence after every stage.
+  {
+    std::vector<std::pair<std::string, RowMatX3d>> meshes;
+    const Eigen::Matrix4d& T = r.initial.transform;
+    meshes.emplace_back("initial_alignment",
+                        RowMatX3d((ctx.model.control.V * T.topLeftCorner<3, 3>().transpose()).rowwise() +
+                                  T.topRightCorner<3, 1>().transpose()));
+    meshes.emplace_back("local_fitting", r.local.V);
+    meshes.emplace_back("global_fitting", r.control.V);
+    for (size_t s = 0; s <= meshes.size(); ++s) {
+      std::vector<fit::LocatedPoint> pi, pl;
+      Measured::StageCorr sc;
+      if (s < meshes.size()) {
+        TriMesh cm = ctx.model.control;
+        cm.V = meshes[s].second;
+        pi = fit::locate_on_control(cm, ctx.ict_points);
+        pl = fit::locate_on_control(cm, ctx.lm_points);
+        sc.stage = meshes[s].first;
+      } else {
+        if (h.levels() == 0) break;
+        pi = ict;
+        pl = lm;
+        sc.stage = "subdivision";
+      }
+      double fsum = 0;
+      int fn = 0;
+      for (int g = 0; g < kNumRegions; ++g) sc.region_vec[g].setZero();
+      for (size_t i = 0; i < pi.size(); ++i) {
+        if (!ctx.covered[i]) continue;
+        const Eigen::Vector3d e = on_truth(pi[i].position) - truth.skin.V.row(static_cast<int>(i)).transpose();
+        if (static_cast<int>(i) < kFaceEnd) {
+          fsum += e.norm();
+          ++fn;
+        }
+        const int g = ctx.region[i];
+        sc.region_mean[g] += e.norm();
+        sc.region_vec[g] += head_from_truth * e;
+        ++sc.region_count[g];
+      }
+      for (int g = 0; g < kNumRegions; ++g)
+        if (sc.region_count[g] > 0) {
+          sc.region_mean[g] /= sc.region_count[g];
+          sc.region_vec[g] /= sc.region_count[g];
+        }
+      sc.face_covered = fn ? fsum / fn : 0.0;
+      double lsum = 0;
+      for (size_t k = 0; k < pl.size(); ++k)
+        lsum += (on_truth(pl[k].position) - truth.skin.V.row(ctx.lm_ict[k]).transpose()).norm();
+      sc.lm68 = pl.empty() ? 0.0 : lsum / static_cast<double>(pl.size());
+      m.stage_corr.push_back(sc);
+    }
   }
   std::vector<double> skin, face, lmerr, skin_c, face_c;
   for (size_t i = 0; i < ict.size(); ++i) {
@@ -226,6 +322,24 @@ void print_row(const Measured& m) {
 
 TriMesh skin_only(const generic::IctHead& h) { return h.skin; }
 
+void print_stage_correspondence(const Measured& m) {
+  if (m.stage_corr.empty()) return;
+  std::cout << "correspondence after each stage (covered vertices, mm; per region: mean error, and the mean error "
+               "vector in the head frame x left / y up / z forward):\n";
+  std::cout << "| stage | face | 68 lm |";
+  for (int g = 0; g < kNumRegions; ++g) std::cout << " " << kRegions[g] << " |";
+  std::cout << "\n|---|---|---|";
+  for (int g = 0; g < kNumRegions; ++g) std::cout << "---|";
+  std::cout << "\n";
+  for (const auto& sc : m.stage_corr) {
+    std::cout << "| " << sc.stage << " | " << fmt(sc.face_covered) << " | " << fmt(sc.lm68) << " |";
+    for (int g = 0; g < kNumRegions; ++g)
+      std::cout << " " << fmt(sc.region_mean[g]) << " (" << fmt(sc.region_vec[g].x(), 1) << ","
+                << fmt(sc.region_vec[g].y(), 1) << "," << fmt(sc.region_vec[g].z(), 1) << ") |";
+    std::cout << "\n";
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -237,6 +351,9 @@ int main(int argc, char** argv) {
   int heads = 2, points = 300000;
   bool variants = true, realistic = true;
   std::string json_path;
+  bool with_landmarks = false;
+  fit::FitOptions fo;
+  std::vector<std::pair<std::string, double>> scan_set;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -252,8 +369,36 @@ int main(int argc, char** argv) {
     else if (a == "--no-variants") variants = false;
     else if (a == "--no-realistic") realistic = false;
     else if (a == "--json") json_path = next();
-    else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE]\n";
+    else if (a == "--with-landmarks") with_landmarks = true;
+    else if (a == "--scan-set") {
+      // Experiments on the typical scans: --scan-set NAME=VALUE (chin, ears, hair, noise, outliers, misreg).
+      const std::string kv = next();
+      const size_t eq = kv.find('=');
+      scan_set.emplace_back(kv.substr(0, eq), eq == std::string::npos ? 0.0 : std::stod(kv.substr(eq + 1)));
+    }
+    else if (a == "--set") {
+      // Experiments: --set NAME=VALUE for a few fit options.
+      const std::string kv = next();
+      const size_t eq = kv.find('=');
+      const std::string key = kv.substr(0, eq);
+      const double v = eq == std::string::npos ? 0.0 : std::stod(kv.substr(eq + 1));
+      if (key == "affine_icp") fo.affine_icp_iterations = static_cast<int>(v);
+      else if (key == "local") fo.local_fitting = v != 0.0;
+      else if (key == "stretch") fo.local.stretch_weight = v;
+      else if (key == "smoothness") fo.global.smoothness = v;
+      else if (key == "smoothness_initial") fo.global.smoothness_initial = v;
+      else if (key == "binding") fo.global.binding = v;
+      else if (key == "point_to_plane") fo.global.point_to_plane = v;
+      else if (key == "mesh_to_scan") fo.global.mesh_to_scan = v;
+      else if (key == "landmark_weight") fo.global.landmark_weight = v;
+      else if (key == "icp_landmark_share") fo.affine_icp_landmark_share = v;
+      else if (key == "levels") fo.levels = static_cast<int>(v);
+      else {
+        std::cerr << "fit_quality: unknown option " << key << "\n";
+        return 1;
+      }
+    } else {
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--with-landmarks] [--set NAME=VALUE]\n";
       return 1;
     }
   }
@@ -293,6 +438,32 @@ int main(int argc, char** argv) {
       }
       std::cout << "ICT correspondence on the generic control mesh vs the ICT neutral (no fit), mm: face "
                 << fmt4(stats(f)) << ", skin " << fmt4(stats(s)) << "\n";
+      // Regions from the annotated landmarks' ICT vertices on the neutral.
+      std::vector<std::pair<int, Eigen::Vector3d>> lm_pos;
+      double brow_y = 0;
+      int brows = 0;
+      for (const generic::Landmark& l : head.annotations.landmarks) {
+        const int g = landmark_region(l.name);
+        if (g < 0 || l.ict_vertex < 0) continue;
+        const Eigen::Vector3d x = neutral.skin.V.row(l.ict_vertex).transpose();
+        lm_pos.emplace_back(g, x);
+        if (g == 1) {
+          brow_y += x.y();
+          ++brows;
+        }
+      }
+      brow_y /= std::max(1, brows);
+      ctx.region.assign(on_generic.size(), kNumRegions - 1);
+      for (size_t i = 0; i < on_generic.size(); ++i) {
+        const Eigen::Vector3d x = neutral.skin.V.row(static_cast<int>(i)).transpose();
+        double best = kRegionMm;
+        for (const auto& [g, y] : lm_pos)
+          if ((x - y).norm() < best) {
+            best = (x - y).norm();
+            ctx.region[i] = g;
+          }
+        if (best >= kRegionMm && static_cast<int>(i) < kFaceEnd && x.y() > brow_y) ctx.region[i] = 7;
+      }
       std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
                 << " of " << f.size() << " face vertices\n\n";
     }
@@ -305,6 +476,15 @@ int main(int argc, char** argv) {
       const TriMesh surface = generic::ict_scan_surface(person.head);
       scansim::ScanOptions so = scansim::preset_options(scansim::Preset::Typical, points, 7 + static_cast<unsigned>(k));
       so.head_to_mesh = person.placement;
+      for (const auto& [key, v] : scan_set) {
+        if (key == "chin") so.chin_removal = v;
+        else if (key == "ears") so.ear_removal = v;
+        else if (key == "hair") so.hair_removal = v;
+        else if (key == "noise") so.noise = v;
+        else if (key == "outliers") so.outliers = v;
+        else if (key == "misreg") so.misregistration_deg = so.misregistration = v;
+        else throw InvalidInput("unknown scan option " + key);
+      }
       const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
       const TriMesh truth_skin = skin_only(person.head);
       std::ostringstream w;
@@ -331,10 +511,20 @@ int main(int argc, char** argv) {
         cloud.scalars.clear();
         for (int i = 0; i < cloud.size(); ++i) cloud.P.row(i) = (M * cloud.P.row(i).transpose()).transpose();
         const std::string name = "head " + std::to_string(k) + ", " + vname;
-        Measured m = fit_and_measure(ctx, name, cloud, M, person.head, truth_skin);
+        Measured m = fit_and_measure(ctx, name, cloud, M, person.head, truth_skin,
+                                     person.placement.linear().transpose(), fo, false);
         std::cout << "\n" << name << ":\n" << m.stage_table << "\n";
+        print_stage_correspondence(m);
         rows.push_back(m);
         out["runs"].push_back(measured_json(m));
+        if (with_landmarks) {
+          Measured ml = fit_and_measure(ctx, name + ", 68 exact landmarks", cloud, M, person.head, truth_skin,
+                                        person.placement.linear().transpose(), fo, true);
+          std::cout << "\n" << ml.name << ":\n" << ml.stage_table << "\n";
+          print_stage_correspondence(ml);
+          rows.push_back(ml);
+          out["runs"].push_back(measured_json(ml));
+        }
       }
     }
     std::cout << "\nTypical scans, " << points << " points, no landmarks (errors in mm):\n\n";
@@ -372,10 +562,11 @@ int main(int argc, char** argv) {
                 << " mm true skin; " << fmt(scan.seconds, 2) << " s\n";
       PointCloud cloud = scan.cloud;
       cloud.scalars.clear();
-      Measured m = fit_and_measure(ctx, "headforge, no landmarks", cloud, Eigen::Affine3d::Identity(), id5, id5.skin);
+      Measured m = fit_and_measure(ctx, "headforge, no landmarks", cloud, Eigen::Affine3d::Identity(), id5, id5.skin,
+                                   place.linear().transpose(), fo, false);
       std::cout << "\n" << m.stage_table << "\n";
-      std::cout << "\nRealistic scan (../shared/peers/BASELINES.md form; the peers were given the 68 exact landmarks, "
-                   "headforge none):\n\n";
+      print_stage_correspondence(m);
+      std::cout << "\nRealistic scan (../shared/peers/BASELINES.md form; the peers were given the 68 exact landmarks):\n\n";
       std::cout << "| peer | wall time | corr. error, skin: mean / median / p95 / max | corr. error, face: mean / "
                    "median / p95 / max | 68 landmarks: mean (max) | surface distance, mm | surface distance, % of scan "
                    "diagonal |\n|---|---|---|---|---|---|---|\n";
@@ -383,14 +574,24 @@ int main(int argc, char** argv) {
                    "2.31 (9.49) | 0.688 / 22.27 | 0.109% / 3.53% |\n";
       std::cout << "| `nricp_sumner` (peers) | 20.3 s | 0.83 / 0.28 / 2.94 / 23.6 | 0.41 / 0.19 / 0.97 / 11.5 | "
                    "0.04 (0.09) | 0.368 / 7.09 | 0.0582% / 1.12% |\n";
-      if (m.failure.empty())
-        std::cout << "| headforge, no landmarks (covered vertices: skin " << fmt(m.skin_covered.mean) << ", face "
-                  << fmt(m.face_covered.mean) << " mm) | " << fmt(m.seconds, 1) << " s | " << fmt4(m.skin) << " | "
-                  << fmt4(m.face) << " | " << fmt(m.lm68.mean) << " (" << fmt(m.lm68.max) << ") | "
-                  << fmt(m.surface_mean_mm, 3) << " / " << fmt(m.surface_max_mm) << " | " << fmt(m.surface_mean_pct, 4)
-                  << "% / " << fmt(m.surface_max_pct) << "% |\n";
-      else
-        std::cout << "| headforge, no landmarks | failed: " << m.failure << " ||||||\n";
+      std::vector<Measured> mine = {m};
+      if (with_landmarks) {
+        Measured ml = fit_and_measure(ctx, "headforge, 68 exact landmarks", cloud, Eigen::Affine3d::Identity(), id5,
+                                      id5.skin, place.linear().transpose(), fo, true);
+        std::cout << "\n" << ml.stage_table << "\n";
+        print_stage_correspondence(ml);
+        mine.push_back(ml);
+      }
+      for (const Measured& x : mine)
+        if (x.failure.empty())
+          std::cout << "| " << x.name << " (covered vertices: skin " << fmt(x.skin_covered.mean) << ", face "
+                    << fmt(x.face_covered.mean) << " mm) | " << fmt(x.seconds, 1) << " s | " << fmt4(x.skin) << " | "
+                    << fmt4(x.face) << " | " << fmt(x.lm68.mean) << " (" << fmt(x.lm68.max) << ") | "
+                    << fmt(x.surface_mean_mm, 3) << " / " << fmt(x.surface_max_mm) << " | "
+                    << fmt(x.surface_mean_pct, 4) << "% / " << fmt(x.surface_max_pct) << "% |\n";
+        else
+          std::cout << "| " << x.name << " | failed: " << x.failure << " ||||||\n";
+      if (mine.size() > 1) out["realistic_landmarks"] = measured_json(mine[1]);
       out["realistic"] = {{"inliers", d.num_found},
                           {"points", scan.cloud.size()},
                           {"inlier_mean_mm", sum / d.num_found},

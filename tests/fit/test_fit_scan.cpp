@@ -100,12 +100,13 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   // Vertex correspondence over the skin (mm).
   const double corr_mm = (r.control.V - truth).rowwise().norm().mean();
   std::cout << "landmark error mean " << landmark_mm << " mm, vertex correspondence mean " << corr_mm << " mm\n";
-  // Measured 3.9 mm (landmarks) and 5.1 mm (all skin vertices, including
-  // the neck below the clipping plane, which has no data to follow) with
-  // 150,000 points; the bounds leave 30% for the smaller scan. A person
-  // picking landmarks is off by about 2 mm: not reached yet.
-  EXPECT_LT(landmark_mm, 5.0);
-  EXPECT_LT(corr_mm, 6.5);
+  // Measured 0.55 mm (landmarks) and 0.89 mm (all skin vertices, the neck
+  // below the clipping plane included) with 60,000 points, 0.66 / 0.91 mm
+  // with the sanitizer run's 10,000 points and coarse grids; the bounds
+  // leave about 50% above the worse of the two. (A person picking
+  // landmarks is off by about 2 mm.)
+  EXPECT_LT(landmark_mm, 1.0);
+  EXPECT_LT(corr_mm, 1.4);
 }
 
 }  // namespace

@@ -54,8 +54,19 @@ StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX
 // that keeps the tangential directions determined), robust weights as in
 // global fitting. Silhouettes leave vertical squashes of 5–11% where the
 // scan has holes; the points remove them before any non-rigid stage.
+//
+// Landmarks (generic-frame point g_l, scan target x_l, weight w_l) add
+// W w_l |T g_l − x_l|² with W chosen so that all landmarks together weigh
+// `landmark_share` of the total (the points the rest): they pin the face's
+// features, which the closest points alone let slide along the surface.
+struct AffineLandmark {
+  Eigen::Vector3d generic, target;
+  double weight = 1.0;
+};
+
 Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, const Eigen::Matrix4d& T0,
-                              double diag, int iterations, double point_share) {
+                              double diag, int iterations, double point_share,
+                              const std::vector<AffineLandmark>& landmarks = {}, double landmark_share = 0.0) {
   Eigen::Matrix4d T = T0;
   if (iterations <= 0 || points.rows() < 12) return T;
   const Topology topo = build_topology(generic);
@@ -73,6 +84,7 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
     Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
     Eigen::Matrix<double, 12, 1> b = Eigen::Matrix<double, 12, 1>::Zero();
     int used = 0;
+    double wsum_points = 0.0;
     for (int p = 0; p < points.rows(); ++p) {
       const int f = cp.face[p];
       if (f < 0 || cp.distance[p] > cutoff) continue;
@@ -101,6 +113,20 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
         b += point_share * w * Ji * x[i];
       }
       ++used;
+      wsum_points += w;
+    }
+    double lw_total = 0.0;
+    for (const AffineLandmark& l : landmarks) lw_total += l.weight;
+    if (landmark_share > 0.0 && landmark_share < 1.0 && lw_total > 0.0 && wsum_points > 0.0) {
+      const double W = landmark_share / (1.0 - landmark_share) * wsum_points * (1.0 + point_share) / lw_total;
+      for (const AffineLandmark& l : landmarks)
+        for (int i = 0; i < 3; ++i) {
+          Eigen::Matrix<double, 12, 1> Ji = Eigen::Matrix<double, 12, 1>::Zero();
+          Ji.segment<3>(3 * i) = l.generic;
+          Ji[9 + i] = 1.0;
+          H += W * l.weight * Ji * Ji.transpose();
+          b += W * l.weight * Ji * l.target[i];
+        }
     }
     if (used < 12) break;
     const Eigen::Matrix<double, 12, 1> u = H.ldlt().solve(b);
@@ -142,7 +168,13 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   // Landmarks given: matched by name to the model's.
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
-  for (const auto& [name, target] : options.landmarks) {
+  if (!options.landmark_weights.empty() && options.landmark_weights.size() != options.landmarks.size())
+    throw InvalidInput("the landmark weights do not match the landmarks in number");
+  for (size_t li = 0; li < options.landmarks.size(); ++li) {
+    const auto& [name, target] = options.landmarks[li];
+    const double lw = options.landmark_weights.empty() ? 1.0 : options.landmark_weights[li];
+    if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
+    if (lw == 0.0) continue;
     const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
                                  [&](const ModelLandmark& l) { return l.name == name; });
     if (it == model.landmarks.end()) {
@@ -151,7 +183,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     }
     if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
       throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-    landmark_targets.push_back({it->face, it->bary, target});
+    landmark_targets.push_back({it->face, it->bary, target, lw});
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
     lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
@@ -191,8 +223,13 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     const size_t stride = std::max<size_t>(1, idx.size() / 20000);
     RowMatX3d sub((idx.size() + stride - 1) / stride, 3);
     for (Eigen::Index i = 0; i < sub.rows(); ++i) sub.row(i) = scan.P.row(idx[static_cast<size_t>(i) * stride]);
-    result.initial.transform = refine_affine(model.control, sub, result.initial.transform, diag,
-                                             options.affine_icp_iterations, options.affine_icp_point_share);
+    std::vector<AffineLandmark> alm;
+    for (size_t i = 0; i < landmark_targets.size(); ++i)
+      alm.push_back({lm_generic.row(static_cast<Eigen::Index>(i)).transpose(), landmark_targets[i].target,
+                     landmark_targets[i].weight});
+    result.initial.transform =
+        refine_affine(model.control, sub, result.initial.transform, diag, options.affine_icp_iterations,
+                      options.affine_icp_point_share, alm, options.affine_icp_landmark_share);
     result.initial.final_scan_planes.clear();
     for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
     for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);

@@ -63,11 +63,19 @@ struct FitOptions {
   /// the affine ICP), and global fitting pulls each matched landmark to its
   /// target with weight `global.landmark_weight`.
   std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  /// Relative weight of each landmark (empty: all 1; else one per
+  /// landmark, ≥ 0, 0 ignores it): scales its pull in the affine ICP and in
+  /// global fitting, e.g. by the confidence of a detected landmark.
+  std::vector<double> landmark_weights;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.
   int affine_icp_iterations = 20;
   double affine_icp_point_share = 0.1;
+  /// With landmarks: their share of the affine ICP's total weight (the
+  /// points have the rest), so the map keeps the features where the
+  /// landmarks put them instead of sliding the face along the surface.
+  double affine_icp_landmark_share = 0.5;
   /// A scan whose silhouettes still differ from the generic head's by more
   /// than this (XOR score of stage 1) is refused as not a head
   /// (InvalidInput) before the later stages run; 0 disables the test.
@@ -115,6 +123,10 @@ struct FitResult {
   std::vector<StageMetrics> stages;
   /// Fitted landmark positions (scan coordinates), in the model's order.
   std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  /// Relative weight of each landmark (empty: all 1; else one per
+  /// landmark, ≥ 0, 0 ignores it): scales its pull in the affine ICP and in
+  /// global fitting, e.g. by the confidence of a detected landmark.
+  std::vector<double> landmark_weights;
   double diagonal = 0.0;
   int points = 0;          ///< scan points given
   int metric_points = 0;   ///< points the table is measured on

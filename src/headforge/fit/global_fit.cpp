@@ -70,7 +70,8 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
     throw InvalidInput("the mesh-to-scan and landmark weights must be non-negative");
   if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");
   for (const SurfaceTarget& l : o.landmarks)
-    if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite())
+    if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite() ||
+        !(l.weight >= 0.0))
       throw InvalidInput("a landmark constraint names a face out of range or has non-finite coordinates");
 }
 
@@ -328,9 +329,10 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     // Landmark constraints.
     for (const SurfaceTarget& l : o.landmarks) {
       const int f = l.face;
+      const double wl = o.landmark_weight * l.weight;
       for (int i = 0; i < 3; ++i) {
-        rhs.row(mesh.F(f, i)) += o.landmark_weight * l.bary[i] * l.target.transpose();
-        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += o.landmark_weight * l.bary[i] * l.bary[j];
+        rhs.row(mesh.F(f, i)) += wl * l.bary[i] * l.target.transpose();
+        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += wl * l.bary[i] * l.bary[j];
       }
     }
     RowMatX3d X(nv, 3);
@@ -366,7 +368,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     for (const SurfaceTarget& l : o.landmarks) {
       Eigen::Vector3d q = Eigen::Vector3d::Zero();
       for (int i = 0; i < 3; ++i) q += l.bary[i] * X.row(mesh.F(l.face, i)).transpose();
-      it.e_landmark += (q - l.target).squaredNorm();
+      it.e_landmark += l.weight * (q - l.target).squaredNorm();
     }
     it.e_smooth = displacement ? (L * (X - V0)).squaredNorm() : (L * X).squaredNorm();
     const bool edge_vector = o.binding_term == BindingTerm::EdgeVector;

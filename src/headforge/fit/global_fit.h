@@ -103,6 +103,7 @@ struct SurfaceTarget {
   int face = -1;
   Eigen::Vector3d bary = Eigen::Vector3d::Zero();
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
+  double weight = 1.0;  ///< relative (× landmark_weight)
 };
 
 struct GlobalFitOptions {
