@@ -566,6 +566,49 @@ int main(int argc, char** argv) {
                                    place.linear().transpose(), fo, false);
       std::cout << "\n" << m.stage_table << "\n";
       print_stage_correspondence(m);
+      std::vector<Measured> mine = {m};
+      if (with_landmarks) {
+        Measured ml = fit_and_measure(ctx, "headforge, 68 exact landmarks", cloud, Eigen::Affine3d::Identity(), id5,
+                                      id5.skin, place.linear().transpose(), fo, true);
+        std::cout << "\n" << ml.stage_table << "\n";
+        print_stage_correspondence(ml);
+        mine.push_back(ml);
+        // The peers' template vertex by vertex: the ICT neutral skin as the
+        // generic model (neck plane and feature boxes of the asset, which
+        // shares its frame; the 68 landmarks at their ICT vertices; no
+        // binding edges or constrained vertices, which are the asset's),
+        // control level only (the peers return the template's vertices).
+        Context ict_ctx;
+        ict_ctx.model.control = neutral.skin;
+        ict_ctx.model.clip_planes = ctx.model.clip_planes;
+        ict_ctx.model.boxes = ctx.model.boxes;
+        for (auto& b : ict_ctx.model.boxes) b.landmarks.clear();  // asset vertex numbers (the default blend does not use them)
+        std::vector<int> face_of(static_cast<size_t>(neutral.skin.num_vertices()), -1), corner(face_of.size(), 0);
+        for (int f = 0; f < neutral.skin.num_faces(); ++f)
+          for (int c = 0; c < 3; ++c)
+            if (face_of[neutral.skin.F(f, c)] < 0) {
+              face_of[neutral.skin.F(f, c)] = f;
+              corner[neutral.skin.F(f, c)] = c;
+            }
+        for (int i = 0; i < neutral.skin.num_vertices(); ++i)
+          ict_ctx.ict_points.push_back({"ict" + std::to_string(i), face_of[i], Eigen::Vector3d::Unit(corner[i])});
+        for (size_t k = 0; k < ctx.lm_points.size(); ++k) {
+          const int v = ctx.lm_ict[k];
+          ict_ctx.lm_points.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
+          ict_ctx.model.landmarks.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
+        }
+        ict_ctx.lm_ict = ctx.lm_ict;
+        ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
+        ict_ctx.region = ctx.region;
+        fit::FitOptions fi = fo;
+        fi.levels = 0;
+        Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
+                                      cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
+                                      true);
+        std::cout << "\n" << mi.stage_table << "\n";
+        print_stage_correspondence(mi);
+        mine.push_back(mi);
+      }
       std::cout << "\nRealistic scan (../shared/peers/BASELINES.md form; the peers were given the 68 exact landmarks):\n\n";
       std::cout << "| peer | wall time | corr. error, skin: mean / median / p95 / max | corr. error, face: mean / "
                    "median / p95 / max | 68 landmarks: mean (max) | surface distance, mm | surface distance, % of scan "
@@ -574,14 +617,6 @@ int main(int argc, char** argv) {
                    "2.31 (9.49) | 0.688 / 22.27 | 0.109% / 3.53% |\n";
       std::cout << "| `nricp_sumner` (peers) | 20.3 s | 0.83 / 0.28 / 2.94 / 23.6 | 0.41 / 0.19 / 0.97 / 11.5 | "
                    "0.04 (0.09) | 0.368 / 7.09 | 0.0582% / 1.12% |\n";
-      std::vector<Measured> mine = {m};
-      if (with_landmarks) {
-        Measured ml = fit_and_measure(ctx, "headforge, 68 exact landmarks", cloud, Eigen::Affine3d::Identity(), id5,
-                                      id5.skin, place.linear().transpose(), fo, true);
-        std::cout << "\n" << ml.stage_table << "\n";
-        print_stage_correspondence(ml);
-        mine.push_back(ml);
-      }
       for (const Measured& x : mine)
         if (x.failure.empty())
           std::cout << "| " << x.name << " (covered vertices: skin " << fmt(x.skin_covered.mean) << ", face "
@@ -592,6 +627,7 @@ int main(int argc, char** argv) {
         else
           std::cout << "| " << x.name << " | failed: " << x.failure << " ||||||\n";
       if (mine.size() > 1) out["realistic_landmarks"] = measured_json(mine[1]);
+      if (mine.size() > 2) out["realistic_ict_template_landmarks"] = measured_json(mine[2]);
       out["realistic"] = {{"inliers", d.num_found},
                           {"points", scan.cloud.size()},
                           {"inlier_mean_mm", sum / d.num_found},
