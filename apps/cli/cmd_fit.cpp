@@ -53,6 +53,8 @@ nlohmann::json stage_json(const fit::StageMetrics& s) {
           {"max", s.max},
           {"mean_percent_of_diagonal", s.mean_percent},
           {"max_percent_of_diagonal", s.max_percent},
+          {"inlier_max", s.inlier_max},
+          {"inlier_max_percent_of_diagonal", s.inlier_max_percent},
           {"seconds", s.seconds}};
 }
 
@@ -114,6 +116,7 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
   nlohmann::json m = {{"scan", a.scan},
                       {"points", r.points},
                       {"points_measured", r.metric_points},
+                      {"isolated_points", r.isolated_points},
                       {"diagonal", r.diagonal},
                       {"stages", stages},
                       {"orientation",

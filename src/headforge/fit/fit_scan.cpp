@@ -33,15 +33,21 @@ RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
   return out;
 }
 
-StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points, double diag,
-                     double seconds) {
+StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points,
+                     const std::vector<char>& isolated, double diag, double seconds) {
   StageMetrics m;
   m.name = name;
-  const FitDistances d = point_to_surface_distances(mesh, points);
-  m.mean = d.mean;
-  m.max = d.max;
-  m.mean_percent = 100.0 * d.mean / diag;
-  m.max_percent = 100.0 * d.max / diag;
+  const MeshIndex index(mesh);
+  const Eigen::VectorXd d = index.closest_points(points).distance;
+  if (d.size() > 0) {
+    m.mean = d.mean();
+    m.max = d.maxCoeff();
+  }
+  for (Eigen::Index i = 0; i < d.size(); ++i)
+    if (!isolated[static_cast<size_t>(i)]) m.inlier_max = std::max(m.inlier_max, d[i]);
+  m.mean_percent = 100.0 * m.mean / diag;
+  m.max_percent = 100.0 * m.max / diag;
+  m.inlier_max_percent = 100.0 * m.inlier_max / diag;
   m.seconds = seconds;
   return m;
 }
@@ -252,7 +258,25 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   }
   const RowMatX3d metric = even_subsample(kept, options.metric_points);
   result.metric_points = static_cast<int>(metric.rows());
-  result.stages.push_back(measure("initial_alignment", current, metric, diag, s1));
+  const PointIndex kept_index(kept);
+  std::vector<char> isolated(static_cast<size_t>(metric.rows()), 0);
+  if (options.isolation_neighbours > 0 && kept.rows() > options.isolation_neighbours) {
+    const KnnResult knn = kept_index.knn(metric, options.isolation_neighbours + 1);
+    std::vector<double> spacing(static_cast<size_t>(metric.rows()), 0.0);
+    for (Eigen::Index i = 0; i < metric.rows(); ++i) {
+      double sum = 0.0;
+      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+      spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
+    }
+    std::vector<double> sorted = spacing;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double limit = options.isolation_factor * sorted[sorted.size() / 2];
+    for (size_t i = 0; i < spacing.size(); ++i) {
+      isolated[i] = spacing[i] > limit;
+      result.isolated_points += isolated[i];
+    }
+  }
+  result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
 
   // ---- stage 2 ----
   t = Clock::now();
@@ -267,7 +291,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     result.local.V = current.V;
     if (model.boxes.empty()) result.warnings.push_back("the generic model has no feature boxes: local fitting skipped");
   }
-  result.stages.push_back(measure("local_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("local_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 3 ----
   t = Clock::now();
@@ -280,7 +304,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   result.global = fit_global(current, scan, o3);
   current.V = result.global.V;
   result.control = current;
-  result.stages.push_back(measure("global_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("global_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 4: the displaced hierarchy ----
   if (options.levels > 0) {
@@ -298,9 +322,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       PointCloud target_cloud;
       target_cloud.P = kept;
       // Median spacing of the scan points (from a few thousand of them).
-      const PointIndex index(kept);
       const RowMatX3d probes = even_subsample(kept, 4000);
-      const KnnResult knn = index.knn(probes, 2);
+      const KnnResult knn = kept_index.knn(probes, 2);
       std::vector<double> spacing;
       for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
         if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
@@ -324,7 +347,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     ho.reporter = options.reporter;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
-    result.stages.push_back(measure("subdivision", finest, metric, diag, seconds_since(t)));
+    result.stages.push_back(measure("subdivision", finest, metric, isolated, diag, seconds_since(t)));
   }
 
   // ---- landmarks ----
@@ -347,13 +370,17 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
 std::string format_stage_table(const FitResult& r) {
   std::ostringstream out;
   out << std::left << std::setw(20) << "stage" << std::right << std::setw(12) << "mean" << std::setw(12) << "max"
-      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(10) << "time s" << "\n";
+      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(12) << "inl. max %" << std::setw(10)
+      << "time s" << "\n";
   for (const StageMetrics& s : r.stages) {
     out << std::left << std::setw(20) << s.name << std::right << std::setprecision(4) << std::setw(12) << s.mean
         << std::setw(12) << s.max << std::fixed << std::setprecision(3) << std::setw(10) << s.mean_percent
-        << std::setw(10) << s.max_percent << std::setprecision(2) << std::setw(10) << s.seconds << "\n";
+        << std::setw(10) << s.max_percent << std::setw(12) << s.inlier_max_percent << std::setprecision(2)
+        << std::setw(10) << s.seconds << "\n";
     out.unsetf(std::ios::fixed);
   }
+  out << "(inl. max: over the " << r.metric_points - r.isolated_points << " of " << r.metric_points
+      << " points that are not isolated)\n";
   return out.str();
 }
 

@@ -103,6 +103,10 @@ struct FitOptions {
   RowMatX3i scan_faces;
   /// Points used for the stage table.
   int metric_points = 100000;
+  /// Isolated points of the stage table (see FitResult::isolated_points):
+  /// the rule of stage 1's splats (8 neighbours, 12 × the median spacing).
+  int isolation_neighbours = 8;
+  double isolation_factor = 12.0;
   Reporter* reporter = nullptr;
 };
 
@@ -111,6 +115,9 @@ struct StageMetrics {
   std::string name;  ///< initial_alignment, local_fitting, global_fitting, subdivision
   double mean = 0.0, max = 0.0;                  ///< scan units
   double mean_percent = 0.0, max_percent = 0.0;  ///< of the scan's diagonal
+  /// The maximum over the points that are not isolated (FitResult::isolated_points
+  /// says which rule), scan units and percent of the diagonal.
+  double inlier_max = 0.0, inlier_max_percent = 0.0;
   double seconds = 0.0;
 };
 
@@ -130,6 +137,11 @@ struct FitResult {
   double diagonal = 0.0;
   int points = 0;          ///< scan points given
   int metric_points = 0;   ///< points the table is measured on
+  /// Of those, the isolated points (outliers by the data alone, whatever
+  /// the fit): the mean distance to their `isolation_neighbours` nearest
+  /// scan points exceeds `isolation_factor` × the median of that spacing.
+  /// The table's inlier maximum leaves them out; mean and max include them.
+  int isolated_points = 0;
   double seconds = 0.0;
   std::vector<std::string> warnings;
 };
