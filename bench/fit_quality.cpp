@@ -33,6 +33,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -149,6 +150,9 @@ struct Context {
 
 constexpr double kCoveredMm = 2.0;
 
+/// --noisy-landmarks SIGMA (mm; < 0: off).
+double g_noisy_landmarks_mm = -1.0;
+
 /// Fits `cloud` (the scan, possibly moved by scan_from_truth: scan =
 /// M · truth coordinates) and measures it against the true head.
 Measured fit_and_measure(const Context& ctx, const std::string& name, const PointCloud& cloud,
@@ -159,6 +163,22 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
   m.name = name;
   fit::FitResult r;
   fit::FitOptions options = base;
+  if (g_noisy_landmarks_mm >= 0.0 && !exact_landmarks) {
+    // A simulated detector: the true positions of the 68 landmarks but the
+    // jaw outline (0..16), each moved by Gaussian noise of the given σ per
+    // axis, in the head's frame; the error a detector would have.
+    options.landmark_source = [&, scan_from_truth](const PointCloud&, const Eigen::Matrix4d&, const fit::FitModel&) {
+      fit::FoundLandmarks f;
+      std::mt19937 rng(12345);
+      std::normal_distribution<double> n(0.0, g_noisy_landmarks_mm);
+      for (size_t k = 17; k < ctx.lm_points.size(); ++k) {
+        const Eigen::Vector3d e(n(rng), n(rng), n(rng));
+        f.landmarks.emplace_back(ctx.lm_points[k].name,
+                                 scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose() + e));
+      }
+      return f;
+    };
+  }
   if (exact_landmarks)
     // The 68 landmarks' true positions (the peers' condition: exact, noise-free).
     for (size_t k = 0; k < ctx.lm_points.size(); ++k)
@@ -372,6 +392,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-realistic") realistic = false;
     else if (a == "--json") json_path = next();
     else if (a == "--with-landmarks") with_landmarks = true;
+    else if (a == "--noisy-landmarks") g_noisy_landmarks_mm = std::stod(next());
     else if (a == "--scan-set") {
       // Experiments on the typical scans: --scan-set NAME=VALUE (chin, ears, hair, noise, outliers, misreg).
       const std::string kv = next();
@@ -394,6 +415,7 @@ int main(int argc, char** argv) {
       else if (key == "mesh_to_scan") fo.global.mesh_to_scan = v;
       else if (key == "landmark_weight") fo.global.landmark_weight = v;
       else if (key == "icp_landmark_share") fo.affine_icp_landmark_share = v;
+      else if (key == "found_weight") fo.found_landmark_weight = v;
       else if (key == "levels") fo.levels = static_cast<int>(v);
       else {
         std::cerr << "fit_quality: unknown option " << key << "\n";

@@ -171,32 +171,38 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   if (options.scan_faces.rows() > 0 &&
       (options.scan_faces.minCoeff() < 0 || options.scan_faces.maxCoeff() >= scan.size()))
     throw InvalidInput("the scan's triangles refer to points that do not exist");
-  // Landmarks given: matched by name to the model's.
+  // Landmarks (given, or found on the scan after stage 1): matched by name
+  // to the model's.
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
-  if (!options.landmark_weights.empty() && options.landmark_weights.size() != options.landmarks.size())
-    throw InvalidInput("the landmark weights do not match the landmarks in number");
-  for (size_t li = 0; li < options.landmarks.size(); ++li) {
-    const auto& [name, target] = options.landmarks[li];
-    const double lw = options.landmark_weights.empty() ? 1.0 : options.landmark_weights[li];
-    if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
-    if (lw == 0.0) continue;
-    const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
-                                 [&](const ModelLandmark& l) { return l.name == name; });
-    if (it == model.landmarks.end()) {
-      result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
-      continue;
+  auto match_landmarks = [&](const std::vector<std::pair<std::string, Eigen::Vector3d>>& given,
+                             const std::vector<double>& weights) {
+    if (!weights.empty() && weights.size() != given.size())
+      throw InvalidInput("the landmark weights do not match the landmarks in number");
+    for (size_t li = 0; li < given.size(); ++li) {
+      const auto& [name, target] = given[li];
+      const double lw = weights.empty() ? 1.0 : weights[li];
+      if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
+      if (lw == 0.0) continue;
+      const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
+                                   [&](const ModelLandmark& l) { return l.name == name; });
+      if (it == model.landmarks.end()) {
+        result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
+        continue;
+      }
+      if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
+        throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
+      landmark_targets.push_back({it->face, it->bary, target, lw});
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
+      lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
+      lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
+      lm_generic.row(lm_generic.rows() - 1) = g.transpose();
+      lm_scan.row(lm_scan.rows() - 1) = target.transpose();
     }
-    if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
-      throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-    landmark_targets.push_back({it->face, it->bary, target, lw});
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
-    lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
-    lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
-    lm_generic.row(lm_generic.rows() - 1) = g.transpose();
-    lm_scan.row(lm_scan.rows() - 1) = target.transpose();
-  }
+  };
+  match_landmarks(options.landmarks, options.landmark_weights);
+  const bool user_landmarks = !landmark_targets.empty();
   if (landmark_targets.size() >= 4) {
     // Stage 1 from the landmarks: the similarity through them.
     align::RegistrationOptions ro;
@@ -213,7 +219,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   } else {
     result.initial = align_silhouettes(model.control, scan, o1);
   }
-  if (landmark_targets.empty() && options.max_silhouette_mismatch > 0.0 &&
+  if (!user_landmarks && options.max_silhouette_mismatch > 0.0 &&
       result.initial.xor_score > options.max_silhouette_mismatch) {
     std::ostringstream e;
     e << "the scan does not look like a head: its silhouettes differ from the generic head's by "
@@ -221,8 +227,9 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       << 100.0 * options.max_silhouette_mismatch << "% accepted)";
     throw InvalidInput(e.str());
   }
-  if (options.affine_icp_iterations > 0) {
-    // Points kept by the planes of the silhouette alignment, subsampled.
+  auto affine_icp = [&]() {
+    if (options.affine_icp_iterations <= 0) return;
+    // Points kept by the planes of the current alignment, subsampled.
     std::vector<int> idx;
     for (int i = 0; i < scan.size(); ++i)
       if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
@@ -239,6 +246,21 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     result.initial.final_scan_planes.clear();
     for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
     for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
+  };
+  affine_icp();
+  // Landmarks found on the scan (no landmarks given): the map then moves
+  // again, now with them.
+  if (!user_landmarks && options.landmark_source) {
+    const auto t_detect = Clock::now();
+    const FoundLandmarks found = options.landmark_source(scan, result.initial.transform, model);
+    for (const std::string& w : found.warnings) result.warnings.push_back(w);
+    std::vector<double> weights = found.weights;
+    if (weights.empty()) weights.assign(found.landmarks.size(), 1.0);
+    for (double& w : weights) w *= options.found_landmark_weight;
+    match_landmarks(found.landmarks, weights);
+    result.found_landmarks = static_cast<int>(landmark_targets.size());
+    if (!landmark_targets.empty()) affine_icp();
+    result.landmark_seconds = seconds_since(t_detect);
   }
   TriMesh current = model.control;
   current.N.resize(0, 3);

@@ -17,6 +17,7 @@
 // ProcessingError when a stage breaks down.
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +50,23 @@ struct FitModel {
   std::vector<ModelLandmark> landmarks;
 };
 
+struct FitModel;
+
+/// Landmarks found on a scan by a landmark source (see
+/// FitOptions::landmark_source): named positions in scan coordinates and
+/// their weights (empty: all 1; 0 leaves a landmark out).
+struct FoundLandmarks {
+  std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  std::vector<double> weights;
+  std::vector<std::string> warnings;
+};
+
+/// Finds landmarks on the scan, given the generic → scan map of stage 1
+/// (x_scan = T · [x_generic; 1]) and the model (fit/face_landmarks.h
+/// adapts the facial landmark detector).
+using LandmarkSource =
+    std::function<FoundLandmarks(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan, const FitModel& model)>;
+
 struct FitOptions {
   /// Stage options; the fit fills in the model's planes, boxes, binding
   /// edges, constrained vertices and the stage-1 transform.
@@ -67,6 +85,12 @@ struct FitOptions {
   /// landmark, ≥ 0, 0 ignores it): scales its pull in the affine ICP and in
   /// global fitting, e.g. by the confidence of a detected landmark.
   std::vector<double> landmark_weights;
+  /// Used when no landmarks are given: after the silhouettes and the
+  /// affine ICP it finds landmarks on the scan, which then act as given
+  /// ones (the affine ICP runs again with them; global fitting pulls them)
+  /// with their weights times `found_landmark_weight`. Empty: none.
+  LandmarkSource landmark_source;
+  double found_landmark_weight = 1.0;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.
@@ -142,6 +166,10 @@ struct FitResult {
   /// scan points exceeds `isolation_factor` × the median of that spacing.
   /// The table's inlier maximum leaves them out; mean and max include them.
   int isolated_points = 0;
+  /// Landmarks the landmark source found and the fit used, and the time it
+  /// took (part of the initial alignment's time).
+  int found_landmarks = 0;
+  double landmark_seconds = 0.0;
   double seconds = 0.0;
   std::vector<std::string> warnings;
 };
