@@ -33,15 +33,21 @@ RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
   return out;
 }
 
-StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points, double diag,
-                     double seconds) {
+StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points,
+                     const std::vector<char>& isolated, double diag, double seconds) {
   StageMetrics m;
   m.name = name;
-  const FitDistances d = point_to_surface_distances(mesh, points);
-  m.mean = d.mean;
-  m.max = d.max;
-  m.mean_percent = 100.0 * d.mean / diag;
-  m.max_percent = 100.0 * d.max / diag;
+  const MeshIndex index(mesh);
+  const Eigen::VectorXd d = index.closest_points(points).distance;
+  if (d.size() > 0) {
+    m.mean = d.mean();
+    m.max = d.maxCoeff();
+  }
+  for (Eigen::Index i = 0; i < d.size(); ++i)
+    if (!isolated[static_cast<size_t>(i)]) m.inlier_max = std::max(m.inlier_max, d[i]);
+  m.mean_percent = 100.0 * m.mean / diag;
+  m.max_percent = 100.0 * m.max / diag;
+  m.inlier_max_percent = 100.0 * m.inlier_max / diag;
   m.seconds = seconds;
   return m;
 }
@@ -54,8 +60,19 @@ StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX
 // that keeps the tangential directions determined), robust weights as in
 // global fitting. Silhouettes leave vertical squashes of 5–11% where the
 // scan has holes; the points remove them before any non-rigid stage.
+//
+// Landmarks (generic-frame point g_l, scan target x_l, weight w_l) add
+// W w_l |T g_l − x_l|² with W chosen so that all landmarks together weigh
+// `landmark_share` of the total (the points the rest): they pin the face's
+// features, which the closest points alone let slide along the surface.
+struct AffineLandmark {
+  Eigen::Vector3d generic, target;
+  double weight = 1.0;
+};
+
 Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, const Eigen::Matrix4d& T0,
-                              double diag, int iterations, double point_share) {
+                              double diag, int iterations, double point_share,
+                              const std::vector<AffineLandmark>& landmarks = {}, double landmark_share = 0.0) {
   Eigen::Matrix4d T = T0;
   if (iterations <= 0 || points.rows() < 12) return T;
   const Topology topo = build_topology(generic);
@@ -73,6 +90,7 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
     Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
     Eigen::Matrix<double, 12, 1> b = Eigen::Matrix<double, 12, 1>::Zero();
     int used = 0;
+    double wsum_points = 0.0;
     for (int p = 0; p < points.rows(); ++p) {
       const int f = cp.face[p];
       if (f < 0 || cp.distance[p] > cutoff) continue;
@@ -101,6 +119,20 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
         b += point_share * w * Ji * x[i];
       }
       ++used;
+      wsum_points += w;
+    }
+    double lw_total = 0.0;
+    for (const AffineLandmark& l : landmarks) lw_total += l.weight;
+    if (landmark_share > 0.0 && landmark_share < 1.0 && lw_total > 0.0 && wsum_points > 0.0) {
+      const double W = landmark_share / (1.0 - landmark_share) * wsum_points * (1.0 + point_share) / lw_total;
+      for (const AffineLandmark& l : landmarks)
+        for (int i = 0; i < 3; ++i) {
+          Eigen::Matrix<double, 12, 1> Ji = Eigen::Matrix<double, 12, 1>::Zero();
+          Ji.segment<3>(3 * i) = l.generic;
+          Ji[9 + i] = 1.0;
+          H += W * l.weight * Ji * Ji.transpose();
+          b += W * l.weight * Ji * l.target[i];
+        }
     }
     if (used < 12) break;
     const Eigen::Matrix<double, 12, 1> u = H.ldlt().solve(b);
@@ -139,26 +171,38 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   if (options.scan_faces.rows() > 0 &&
       (options.scan_faces.minCoeff() < 0 || options.scan_faces.maxCoeff() >= scan.size()))
     throw InvalidInput("the scan's triangles refer to points that do not exist");
-  // Landmarks given: matched by name to the model's.
+  // Landmarks (given, or found on the scan after stage 1): matched by name
+  // to the model's.
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
-  for (const auto& [name, target] : options.landmarks) {
-    const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
-                                 [&](const ModelLandmark& l) { return l.name == name; });
-    if (it == model.landmarks.end()) {
-      result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
-      continue;
+  auto match_landmarks = [&](const std::vector<std::pair<std::string, Eigen::Vector3d>>& given,
+                             const std::vector<double>& weights) {
+    if (!weights.empty() && weights.size() != given.size())
+      throw InvalidInput("the landmark weights do not match the landmarks in number");
+    for (size_t li = 0; li < given.size(); ++li) {
+      const auto& [name, target] = given[li];
+      const double lw = weights.empty() ? 1.0 : weights[li];
+      if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
+      if (lw == 0.0) continue;
+      const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
+                                   [&](const ModelLandmark& l) { return l.name == name; });
+      if (it == model.landmarks.end()) {
+        result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
+        continue;
+      }
+      if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
+        throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
+      landmark_targets.push_back({it->face, it->bary, target, lw});
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
+      lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
+      lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
+      lm_generic.row(lm_generic.rows() - 1) = g.transpose();
+      lm_scan.row(lm_scan.rows() - 1) = target.transpose();
     }
-    if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
-      throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-    landmark_targets.push_back({it->face, it->bary, target});
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
-    lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
-    lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
-    lm_generic.row(lm_generic.rows() - 1) = g.transpose();
-    lm_scan.row(lm_scan.rows() - 1) = target.transpose();
-  }
+  };
+  match_landmarks(options.landmarks, options.landmark_weights);
+  const bool user_landmarks = !landmark_targets.empty();
   if (landmark_targets.size() >= 4) {
     // Stage 1 from the landmarks: the similarity through them.
     align::RegistrationOptions ro;
@@ -175,7 +219,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   } else {
     result.initial = align_silhouettes(model.control, scan, o1);
   }
-  if (landmark_targets.empty() && options.max_silhouette_mismatch > 0.0 &&
+  if (!user_landmarks && options.max_silhouette_mismatch > 0.0 &&
       result.initial.xor_score > options.max_silhouette_mismatch) {
     std::ostringstream e;
     e << "the scan does not look like a head: its silhouettes differ from the generic head's by "
@@ -183,19 +227,40 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       << 100.0 * options.max_silhouette_mismatch << "% accepted)";
     throw InvalidInput(e.str());
   }
-  if (options.affine_icp_iterations > 0) {
-    // Points kept by the planes of the silhouette alignment, subsampled.
+  auto affine_icp = [&]() {
+    if (options.affine_icp_iterations <= 0) return;
+    // Points kept by the planes of the current alignment, subsampled.
     std::vector<int> idx;
     for (int i = 0; i < scan.size(); ++i)
       if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
     const size_t stride = std::max<size_t>(1, idx.size() / 20000);
     RowMatX3d sub((idx.size() + stride - 1) / stride, 3);
     for (Eigen::Index i = 0; i < sub.rows(); ++i) sub.row(i) = scan.P.row(idx[static_cast<size_t>(i) * stride]);
-    result.initial.transform = refine_affine(model.control, sub, result.initial.transform, diag,
-                                             options.affine_icp_iterations, options.affine_icp_point_share);
+    std::vector<AffineLandmark> alm;
+    for (size_t i = 0; i < landmark_targets.size(); ++i)
+      alm.push_back({lm_generic.row(static_cast<Eigen::Index>(i)).transpose(), landmark_targets[i].target,
+                     landmark_targets[i].weight});
+    result.initial.transform =
+        refine_affine(model.control, sub, result.initial.transform, diag, options.affine_icp_iterations,
+                      options.affine_icp_point_share, alm, options.affine_icp_landmark_share);
     result.initial.final_scan_planes.clear();
     for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
     for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
+  };
+  affine_icp();
+  // Landmarks found on the scan (no landmarks given): the map then moves
+  // again, now with them.
+  if (!user_landmarks && options.landmark_source) {
+    const auto t_detect = Clock::now();
+    const FoundLandmarks found = options.landmark_source(scan, result.initial.transform, model);
+    for (const std::string& w : found.warnings) result.warnings.push_back(w);
+    std::vector<double> weights = found.weights;
+    if (weights.empty()) weights.assign(found.landmarks.size(), 1.0);
+    for (double& w : weights) w *= options.found_landmark_weight;
+    match_landmarks(found.landmarks, weights);
+    result.found_landmarks = static_cast<int>(landmark_targets.size());
+    if (!landmark_targets.empty()) affine_icp();
+    result.landmark_seconds = seconds_since(t_detect);
   }
   TriMesh current = model.control;
   current.N.resize(0, 3);
@@ -215,7 +280,25 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   }
   const RowMatX3d metric = even_subsample(kept, options.metric_points);
   result.metric_points = static_cast<int>(metric.rows());
-  result.stages.push_back(measure("initial_alignment", current, metric, diag, s1));
+  const PointIndex kept_index(kept);
+  std::vector<char> isolated(static_cast<size_t>(metric.rows()), 0);
+  if (options.isolation_neighbours > 0 && kept.rows() > options.isolation_neighbours) {
+    const KnnResult knn = kept_index.knn(metric, options.isolation_neighbours + 1);
+    std::vector<double> spacing(static_cast<size_t>(metric.rows()), 0.0);
+    for (Eigen::Index i = 0; i < metric.rows(); ++i) {
+      double sum = 0.0;
+      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+      spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
+    }
+    std::vector<double> sorted = spacing;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double limit = options.isolation_factor * sorted[sorted.size() / 2];
+    for (size_t i = 0; i < spacing.size(); ++i) {
+      isolated[i] = spacing[i] > limit;
+      result.isolated_points += isolated[i];
+    }
+  }
+  result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
 
   // ---- stage 2 ----
   t = Clock::now();
@@ -230,7 +313,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     result.local.V = current.V;
     if (model.boxes.empty()) result.warnings.push_back("the generic model has no feature boxes: local fitting skipped");
   }
-  result.stages.push_back(measure("local_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("local_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 3 ----
   t = Clock::now();
@@ -243,7 +326,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   result.global = fit_global(current, scan, o3);
   current.V = result.global.V;
   result.control = current;
-  result.stages.push_back(measure("global_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("global_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 4: the displaced hierarchy ----
   if (options.levels > 0) {
@@ -261,9 +344,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       PointCloud target_cloud;
       target_cloud.P = kept;
       // Median spacing of the scan points (from a few thousand of them).
-      const PointIndex index(kept);
       const RowMatX3d probes = even_subsample(kept, 4000);
-      const KnnResult knn = index.knn(probes, 2);
+      const KnnResult knn = kept_index.knn(probes, 2);
       std::vector<double> spacing;
       for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
         if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
@@ -287,7 +369,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     ho.reporter = options.reporter;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
-    result.stages.push_back(measure("subdivision", finest, metric, diag, seconds_since(t)));
+    result.stages.push_back(measure("subdivision", finest, metric, isolated, diag, seconds_since(t)));
   }
 
   // ---- landmarks ----
@@ -310,13 +392,17 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
 std::string format_stage_table(const FitResult& r) {
   std::ostringstream out;
   out << std::left << std::setw(20) << "stage" << std::right << std::setw(12) << "mean" << std::setw(12) << "max"
-      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(10) << "time s" << "\n";
+      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(12) << "inl. max %" << std::setw(10)
+      << "time s" << "\n";
   for (const StageMetrics& s : r.stages) {
     out << std::left << std::setw(20) << s.name << std::right << std::setprecision(4) << std::setw(12) << s.mean
         << std::setw(12) << s.max << std::fixed << std::setprecision(3) << std::setw(10) << s.mean_percent
-        << std::setw(10) << s.max_percent << std::setprecision(2) << std::setw(10) << s.seconds << "\n";
+        << std::setw(10) << s.max_percent << std::setw(12) << s.inlier_max_percent << std::setprecision(2)
+        << std::setw(10) << s.seconds << "\n";
     out.unsetf(std::ios::fixed);
   }
+  out << "(inl. max: over the " << r.metric_points - r.isolated_points << " of " << r.metric_points
+      << " points that are not isolated)\n";
   return out.str();
 }
 
