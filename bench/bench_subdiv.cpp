@@ -25,6 +25,19 @@
 //                                                   ratios as counters
 //   BM_HierarchyFullRebuild/head4k/<level>          evaluate every level with normals and details
 //   BM_LocalUpdate/head4k/<level>/<moved>           LocalUpdater::move of 1 or 10 control vertices
+//   BM_PointCloudTargetBuild                        PointCloudTarget construction over 300,000 points
+//   BM_PointCloudDetails/<estimate>/<threads>       build_hierarchy (3 levels) of the
+//                                                   generic head against a 300,000-point scan: the
+//                                                   subdivision stage of `headforge fit` (estimate 0
+//                                                   median, 1 plane); counters: queries/s and the
+//                                                   finest level's distance to the true surface
+//
+// The scan of the PointCloud benchmarks: the generic head asset's control
+// mesh subdivided three times and bulged along its normals by a smooth
+// pattern (amplitude 1.5 mm, wavelengths 40-60 mm) is the true surface; the
+// virtual scanner (`typical` preset, 300,000 points, seed 7) samples it with
+// noise, outliers, misregistration and holes. The hierarchy starts from the
+// unbulged control mesh, so its details must recover the bulge.
 //
 //   build/bin/bench_subdiv --benchmark_filter='Speedup|LocalUpdate|Cached/head4k/3'
 #include <benchmark/benchmark.h>
@@ -43,7 +56,11 @@
 #include <memory>
 #include <random>
 
+#include "headforge/core/geometry.h"
+#include "headforge/core/mesh_index.h"
+#include "headforge/core/point_index.h"
 #include "headforge/io/mesh_io.h"
+#include "headforge/scansim/scan_sim.h"
 #include "headforge/subdiv/butterfly.h"
 #include "headforge/subdiv/hierarchy.h"
 #include "headforge/subdiv/local_update.h"
@@ -386,6 +403,93 @@ void BM_LocalUpdate(benchmark::State& state) {
   set_threads(0);
 }
 
+struct ScanFixture {
+  hf::TriMesh control;
+  hf::TriMesh truth;
+  hf::PointCloud cloud;
+  sd::PointCloudTarget::Options options;
+  std::unique_ptr<sd::HierarchyEvaluator> ev;
+};
+
+/// The 300,000-point scan described in the header; nullptr without the asset.
+const ScanFixture* scan_fixture() {
+  static const std::unique_ptr<ScanFixture> fx = []() -> std::unique_ptr<ScanFixture> {
+    const hf::TriMesh* g = mesh(2);
+    if (!g) return nullptr;
+    auto f = std::make_unique<ScanFixture>();
+    f->control = *g;
+    f->truth = sd::butterfly_subdivide(*g, 3);
+    const hf::RowMatX3d N = hf::vertex_normals(f->truth);
+    for (int v = 0; v < f->truth.num_vertices(); ++v) {
+      const Eigen::RowVector3d x = f->truth.V.row(v);
+      const double bulge = 1.5 * std::sin(x.x() / 7.0) * std::sin(x.y() / 9.0 + 1.0) * std::sin(x.z() / 8.0 + 2.0);
+      f->truth.V.row(v) += bulge * N.row(v);
+    }
+    const hf::scansim::ScanResult scan =
+        hf::scansim::simulate_scan(f->truth, hf::scansim::preset_options(hf::scansim::Preset::Typical, 300000, 7));
+    f->cloud = scan.cloud;
+    // The scan fit's defaults (fit/fit_scan.h): reach 2% of the diagonal,
+    // radius 1.5 median nearest-neighbour spacings.
+    const hf::PointIndex index(f->cloud.P);
+    const hf::KnnResult knn = index.knn(f->cloud.P.topRows(4000), 2);
+    std::vector<double> spacing;
+    for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
+    std::nth_element(spacing.begin(), spacing.begin() + spacing.size() / 2, spacing.end());
+    f->options.max_distance = 0.02 * hf::bounding_box(f->cloud.P).diagonal();
+    f->options.radius = 1.5 * spacing[spacing.size() / 2];
+    f->ev = std::make_unique<sd::HierarchyEvaluator>(f->control.F, f->control.num_vertices(), 3);
+    std::fprintf(stderr, "scan: %d points (%d outliers), sigma %.3f, radius %.3f, reach %.2f\n", f->cloud.size(),
+                 scan.outlier_points, scan.noise_sigma, f->options.radius, f->options.max_distance);
+    return f;
+  }();
+  return fx.get();
+}
+
+void BM_PointCloudTargetBuild(benchmark::State& state) {
+  const ScanFixture* fx = scan_fixture();
+  if (!fx) return state.SkipWithError("generic head asset not found");
+  for (auto _ : state) {
+    sd::PointCloudTarget t(fx->cloud, fx->options);
+    benchmark::DoNotOptimize(&t);
+  }
+  state.counters["points"] = fx->cloud.size();
+}
+
+void BM_PointCloudDetails(benchmark::State& state) {
+  const ScanFixture* fx = scan_fixture();
+  if (!fx) return state.SkipWithError("generic head asset not found");
+  sd::PointCloudTarget::Options o = fx->options;
+  o.estimate = state.range(0) == 0 ? sd::PointCloudTarget::Estimate::Median : sd::PointCloudTarget::Estimate::Plane;
+  const sd::PointCloudTarget target(fx->cloud, o);
+  set_threads(static_cast<int>(state.range(1)));
+  sd::HierarchyOptions ho;
+  ho.levels = 3;
+  ho.level0_details = false;  // as the scan fit on point clouds
+  sd::HierarchyBuildResult r;
+  for (auto _ : state) {
+    r = sd::build_hierarchy(*fx->ev, fx->control, target, ho);
+    benchmark::DoNotOptimize(r.levels.back().data());
+  }
+  set_threads(0);
+  long long queries = 0, measured = 0;
+  for (const sd::LevelDetailStats& s : r.stats) queries += s.vertices, measured += s.measured;
+  state.counters["queries/s"] =
+      benchmark::Counter(static_cast<double>(queries) * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["measured_%"] = 100.0 * static_cast<double>(measured) / static_cast<double>(std::max(1LL, queries));
+  // Finest level against the true surface, over the vertices within 3 mm of
+  // it (elsewhere the scan has holes and the subdivision stays smooth).
+  const hf::MeshIndex truth(fx->truth);
+  const hf::ClosestPoints c = truth.closest_points(r.levels.back(), 3.0);
+  std::vector<double> e;
+  for (Eigen::Index i = 0; i < c.distance.size(); ++i)
+    if (c.face(i) >= 0) e.push_back(c.distance(i));
+  std::sort(e.begin(), e.end());
+  double sum = 0.0;
+  for (double x : e) sum += x;
+  state.counters["err_mean_mm"] = e.empty() ? 0.0 : sum / static_cast<double>(e.size());
+  state.counters["err_p95_mm"] = e.empty() ? 0.0 : e[static_cast<size_t>(0.95 * static_cast<double>(e.size() - 1))];
+}
+
 }  // namespace
 
 // <mesh: 0 head4k (4,000 triangles), 1 ICT skin, 2 generic head>, <level>, <threads>
@@ -420,5 +524,12 @@ BENCHMARK(BM_LocalUpdate)
     ->Args({0, 2, 1})->Args({0, 2, 10})->Args({0, 3, 1})->Args({0, 3, 10})
     ->Args({2, 2, 1})->Args({2, 2, 10})->Args({2, 3, 1})->Args({2, 3, 10})
     ->Unit(benchmark::kMicrosecond);
+
+BENCHMARK(BM_PointCloudTargetBuild)->Unit(benchmark::kMillisecond);
+// <estimate: 0 median, 1 plane>, <threads>
+BENCHMARK(BM_PointCloudDetails)
+    ->ArgNames({"estimate", "threads"})
+    ->Args({0, 1})->Args({0, 2})->Args({1, 1})->Args({1, 2})
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

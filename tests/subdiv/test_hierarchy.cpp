@@ -3,6 +3,7 @@
 // new control mesh.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -81,6 +82,108 @@ TEST(PointCloudTarget, RobustSignedDistanceOfTheNearestLayer) {
   // Far from any surface: no data.
   EXPECT_FALSE(target.offset(Eigen::Vector3d(3, 3, 3), Eigen::Vector3d::UnitX()).has_value());
   EXPECT_THROW(PointCloudTarget(PointCloud{}, o), InvalidInput);
+}
+
+TEST(PointCloudTarget, CylinderHoldsExactlyThePointsNearTheLine) {
+  // The hierarchy walk against a brute-force scan of every point: clustered
+  // points (a noisy sphere) and uniform ones, lines in random directions.
+  std::mt19937 rng(21);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(-1.2, 1.2);
+  PointCloud cloud;
+  cloud.P.resize(20000, 3);
+  for (int i = 0; i < cloud.size(); ++i) {
+    if (i % 4 == 0) {
+      cloud.P.row(i) << uni(rng), uni(rng), uni(rng);
+    } else {
+      Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+      cloud.P.row(i) = (d.normalized() * (1.0 + 0.01 * gauss(rng))).transpose();
+    }
+  }
+  PointCloudTarget::Options o;
+  o.max_distance = 0.3;
+  o.radius = 0.05;
+  const PointCloudTarget target(cloud, o);
+  std::vector<double> t;
+  for (int q = 0; q < 200; ++q) {
+    const Eigen::Vector3d p(uni(rng), uni(rng), uni(rng));
+    Eigen::Vector3d n(gauss(rng), gauss(rng), gauss(rng));
+    n.normalize();
+    if (q % 10 == 0) n = Eigen::Vector3d::Unit(q % 3);  // axis-parallel lines (flat slabs)
+    target.line_points(p, n, t);
+    std::vector<double> expected;
+    for (int i = 0; i < cloud.size(); ++i) {
+      const Eigen::Vector3d d = cloud.P.row(i).transpose() - p;
+      const double s = d.dot(n);
+      if (std::abs(s) <= o.max_distance && d.squaredNorm() - s * s <= o.radius * o.radius) expected.push_back(s);
+    }
+    std::sort(expected.begin(), expected.end());
+    ASSERT_EQ(t, expected) << "line " << q;  // the same predicate on the same doubles: exact
+  }
+}
+
+TEST(PointCloudTarget, PlaneEstimateScattersLessThanTheMedian) {
+  // A unit sphere sampled with 200,000 points (density ρ = 200000 / 4π ≈
+  // 15,900 per unit²), Gaussian noise σ = 0.003 along the radius, 0.5%
+  // uniform outliers; lines start 0.05 inside the sphere, tilted 0–30° from
+  // the radial direction; the truth is the line's exact crossing with the
+  // sphere.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(-1.3, 1.3), unit(0.0, 1.0);
+  const int n = 200000, outliers = 1000;
+  const double sigma = 0.003;
+  PointCloud cloud;
+  cloud.P.resize(n + outliers, 3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+    cloud.P.row(i) = (d.normalized() * (1.0 + sigma * gauss(rng))).transpose();
+  }
+  for (int i = n; i < n + outliers; ++i) cloud.P.row(i) << uni(rng), uni(rng), uni(rng);
+  PointCloudTarget::Options o;
+  o.max_distance = 0.2;
+  o.radius = 0.015;  // ρπr² ≈ 11 points in the cylinder
+  const PointCloudTarget median(cloud, o);
+  o.estimate = PointCloudTarget::Estimate::Plane;  // plane_radius 3r = 0.045
+  const PointCloudTarget plane(cloud, o);
+  double se_median = 0.0, se_plane = 0.0;
+  const int queries = 500;
+  int unanswered = 0;
+  for (int q = 0; q < queries; ++q) {
+    Eigen::Vector3d u(gauss(rng), gauss(rng), gauss(rng));
+    u.normalize();
+    Eigen::Vector3d a = u.cross(Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng))).normalized();
+    const double tilt = 30.0 * M_PI / 180.0 * unit(rng);
+    const Eigen::Vector3d dir = std::cos(tilt) * u + std::sin(tilt) * a;
+    const Eigen::Vector3d p = 0.95 * u;
+    // |p + t dir| = 1, the positive root.
+    const double b = p.dot(dir), c = p.squaredNorm() - 1.0;
+    const double truth = -b + std::sqrt(b * b - c);
+    const auto tm = median.offset(p, dir), tp = plane.offset(p, dir);
+    ASSERT_EQ(tm.has_value(), tp.has_value());  // the same layer decides whether there is data
+    // An outlier nearer to p than the surface is a layer of its own with too
+    // few points: no data (expected in ~8 of the 500 cylinders: outlier
+    // density 1000 / 2.6³ per unit³ × cylinder volume 0.4·π·0.015²).
+    if (!tm) {
+      ++unanswered;
+      continue;
+    }
+    se_median += (*tm - truth) * (*tm - truth);
+    se_plane += (*tp - truth) * (*tp - truth);
+  }
+  EXPECT_LE(unanswered, 25);  // 3× the expected count
+  const double answered = queries - unanswered;
+  const double rms_median = std::sqrt(se_median / answered), rms_plane = std::sqrt(se_plane / answered);
+  // Expected plane error: the Gaussian weights (width h = 0.0225, half the
+  // neighbourhood radius) average k_eff = 2ρπh² ≈ 50 points, noise σ/√50 ≈
+  // 0.00042, plus the curvature bias of a plane through a cap of the unit
+  // sphere, E[ρ²]/2 = h²/2 ≈ 0.00025: about 0.0005 RMS. 0.0008 leaves 1.6×
+  // for the sampling's clumping and the RMS of 500 draws (±3%).
+  EXPECT_LT(rms_plane, 0.0008) << "median " << rms_median;
+  // The median of ~11 points scatters by about 1.25σ/√11 ≈ 0.0011 before the
+  // tilt's spread (up to ±r tan 30° ≈ ±0.009) is added: the plane must beat
+  // it clearly.
+  EXPECT_LT(rms_plane, 0.7 * rms_median) << "plane " << rms_plane << ", median " << rms_median;
 }
 
 TEST(Hierarchy, EveryNewVertexLandsOnTheImplicitSurface) {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/morton.h"
 
 namespace headforge::subdiv {
 
@@ -125,50 +126,6 @@ std::optional<double> ImplicitTarget::offset(const Eigen::Vector3d& p, const Eig
     if (rn) return rn;
   }
   return std::nullopt;
-}
-
-PointCloudTarget::PointCloudTarget(const PointCloud& cloud, const Options& options)
-    : index_([&] {
-        if (cloud.size() == 0) throw InvalidInput("point cloud target: the cloud has no points");
-        return PointIndex(cloud.P);
-      }()),
-      options_(options) {
-  check_target_options(options.max_distance);
-  if (!(options.radius > 0.0) || !std::isfinite(options.radius))
-    throw InvalidInput("point cloud target: radius must be positive and finite");
-  if (options.min_points < 1) throw InvalidInput("point cloud target: min_points must be ≥ 1");
-  if (!(options_.layer_gap > 0.0)) options_.layer_gap = 2.0 * options_.radius;
-}
-
-std::optional<double> PointCloudTarget::offset(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {
-  thread_local std::vector<int> idx;
-  thread_local std::vector<double> sq;
-  thread_local std::vector<double> ts;
-  const double r2 = options_.radius * options_.radius;
-  const double reach = std::sqrt(options_.max_distance * options_.max_distance + r2);
-  index_.radius(p, reach, idx, sq);
-  ts.clear();
-  const RowMatX3d& P = index_.points();
-  for (size_t k = 0; k < idx.size(); ++k) {
-    const Eigen::Vector3d d = P.row(idx[k]).transpose() - p;
-    const double t = d.dot(n);
-    if (std::abs(t) > options_.max_distance) continue;
-    if (sq[k] - t * t > r2) continue;
-    ts.push_back(t);
-  }
-  if (ts.empty()) return std::nullopt;
-  std::sort(ts.begin(), ts.end());
-  // Layer containing the value nearest to 0.
-  size_t nearest = 0;
-  for (size_t k = 1; k < ts.size(); ++k)
-    if (std::abs(ts[k]) < std::abs(ts[nearest])) nearest = k;
-  size_t lo = nearest, hi = nearest;
-  while (lo > 0 && ts[lo] - ts[lo - 1] <= options_.layer_gap) --lo;
-  while (hi + 1 < ts.size() && ts[hi + 1] - ts[hi] <= options_.layer_gap) ++hi;
-  const size_t count = hi - lo + 1;
-  if (static_cast<int>(count) < options_.min_points) return std::nullopt;
-  const size_t mid = lo + count / 2;
-  return count % 2 == 1 ? ts[mid] : 0.5 * (ts[mid - 1] + ts[mid]);
 }
 
 // ---------------------------------------------------------------- evaluator
@@ -343,9 +300,14 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
     ev.subdivide_with_normals(i, res.levels.back(), W, N);
     Eigen::VectorXd d = Eigen::VectorXd::Zero(ne);
     std::vector<char> ok(ne, 0);
+    // Queries in Morton order of the new vertices: consecutive queries touch
+    // the same parts of the target's spatial index.
+    const std::vector<int> order = ne > 4096 ? morton_order(W.bottomRows(ne)) : std::vector<int>{};
 #pragma omp parallel for schedule(dynamic, 256)
-    for (int r = 0; r < ne; ++r)
+    for (int j = 0; j < ne; ++j) {
+      const int r = order.empty() ? j : order[static_cast<size_t>(j)];
       ok[r] = measure(W.data() + 3 * static_cast<size_t>(nv + r), N.data() + 3 * static_cast<size_t>(r), d(r));
+    }
     if (options.max_detail_edge_ratio > 0.0) {
       const auto& edges = ev.subdivider().topology(i).edges;
       const RowMatX3d& Vi = res.levels.back();
@@ -373,6 +335,7 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
     res.levels.push_back(std::move(next));
     report_progress(options.reporter, "hierarchy", double(i + 1) / options.levels);
   }
+  res.faces = ev.subdivider().faces(options.levels);
   return res;
 }
 

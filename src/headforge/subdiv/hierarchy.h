@@ -71,26 +71,61 @@ class ImplicitTarget : public DetailTarget {
 /// sorted and split into layers wherever two consecutive values differ by
 /// more than `layer_gap` (so a second surface behind the first, e.g. the
 /// other side of an ear, is a separate layer). The layer holding the point
-/// nearest to t = 0 is the surface; its median t is the offset (robust to
-/// outliers and noise within the layer). Fewer than `min_points` points in
-/// that layer, or none in the cylinder, means no data (detail 0). Outliers
-/// further than max_distance are never seen.
+/// nearest to t = 0 is the surface. Fewer than `min_points` points in that
+/// layer, or none in the cylinder, means no data (detail 0). Outliers further
+/// than max_distance are never seen.
+///
+/// The offset from the layer (`estimate`):
+///  - Median (default): the median t of the layer (seed 000), robust to
+///    outliers and noise within the layer; but it rests on the few points of
+///    the cylinder, and where the line meets the surface obliquely their t
+///    values spread over ±radius·tan(angle) and the median scatters with them;
+///  - Plane: a local plane fitted to the scan around the median's point x
+///    (moving least squares of degree 1): the points within `plane_radius` of
+///    x that lie near the layer (within layer_gap + 0.7 × their distance from
+///    the line along it, i.e. surfaces tilted up to 35° against the normal
+///    line), Gaussian-weighted by their distance from x, principal-component
+///    plane, refitted once without the points further than 2.5 robust
+///    standard deviations (1.4826 × the weighted median absolute residual)
+///    from it; the offset is the line's intersection with that plane. It
+///    averages many more points than the cylinder holds and models the tilt.
+///    Falls back to the median when fewer than `plane_min_points` points
+///    remain, the plane is degenerate or meets the line at more than 75° from
+///    its normal, or the intersection lies outside the layer's range of t
+///    grown by one radius.
+///
+/// The points are held in a bounding-volume hierarchy of their own (median
+/// splits on the longest axis, leaves of at most 8 points stored together),
+/// traversed along the cylinder: a query visits only the boxes the cylinder
+/// crosses instead of every point within a sphere of radius max_distance.
 class PointCloudTarget : public DetailTarget {
  public:
+  enum class Estimate { Median, Plane };
   struct Options {
     double max_distance = 1.0;  ///< search half-length along the normal (> 0)
     double radius = 0.1;        ///< cylinder radius (> 0): about 1–2 sample spacings
     double layer_gap = 0.0;     ///< gap that separates layers; ≤ 0 means 2 × radius
     int min_points = 3;         ///< points required in the chosen layer (≥ 1)
+    Estimate estimate = Estimate::Median;  ///< how the layer gives the offset (see above)
+    double plane_radius = 0.0;  ///< Plane: neighbourhood radius; ≤ 0 means 3 × radius
+    int plane_min_points = 8;   ///< Plane: fewer points in the neighbourhood means the median (≥ 3)
   };
-  /// Builds a KD-tree over the cloud's points. Throws InvalidInput for an
+  /// Builds the hierarchy over the cloud's points. Throws InvalidInput for an
   /// empty cloud, non-finite coordinates or invalid options.
   PointCloudTarget(const PointCloud& cloud, const Options& options);
+  ~PointCloudTarget() override;
+  PointCloudTarget(PointCloudTarget&&) noexcept;
+  PointCloudTarget& operator=(PointCloudTarget&&) noexcept;
   std::optional<double> offset(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const override;
   const Options& options() const { return options_; }
 
+  /// The signed line parameters t of the points in the cylinder of the line
+  /// p + t n (|n| = 1), ascending: the data offset() decides on.
+  void line_points(const Eigen::Vector3d& p, const Eigen::Vector3d& n, std::vector<double>& t) const;
+
  private:
-  PointIndex index_;
+  struct Tree;
+  std::unique_ptr<const Tree> tree_;
   Options options_;
 };
 
@@ -180,6 +215,7 @@ struct HierarchyBuildResult {
   Hierarchy hierarchy;
   std::vector<RowMatX3d> levels;       ///< V_0 .. V_L (V_0 displaced when level0_details)
   std::vector<LevelDetailStats> stats; ///< levels 0..L (level 0 empty unless level0_details)
+  RowMatX3i faces;                     ///< faces of the finest level: {levels.back(), faces} is its mesh
 };
 
 /// Builds the hierarchy of a control mesh against a target (seed 001 §3.4;

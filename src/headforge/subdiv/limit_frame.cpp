@@ -1,6 +1,10 @@
 #include "headforge/subdiv/limit_frame.h"
 
 #include <Eigen/Dense>
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <string>
@@ -123,15 +127,24 @@ MaskKind build_mask(const LevelTopology& t, const RegularMask& reg, double tensi
     neighbours_plain &= cut || t.valence[p] == 6;
   }
   if (K == 6 && neighbours_regular) {
+    // cos and sin of θ_j = jπ/3 and φ_j = θ_j + π/6.
+    static const std::array<std::array<double, 4>, 6> trig = [] {
+      std::array<std::array<double, 4>, 6> a{};
+      for (int j = 0; j < 6; ++j) {
+        const double th = kPi * j / 3.0, ph = th + kPi / 6.0;
+        a[j] = {std::cos(th), std::sin(th), std::cos(ph), std::sin(ph)};
+      }
+      return a;
+    }();
     for (int j = 0; j < 6; ++j) {
-      const double th = kPi * j / 3.0, ph = th + kPi / 6.0;
+      const auto& c = trig[static_cast<size_t>(j)];
       const int g = fan[j];
-      m.add(t.to(g), reg.ring * std::cos(th), reg.ring * std::sin(th));
+      m.add(t.to(g), reg.ring * c[0], reg.ring * c[1]);
       int f = t.twin[g];  // p_j -> v
       for (int s = 0; s < 3; ++s) f = t.twin[LevelTopology::prev(f)];
-      m.add(t.to(f), reg.far * std::cos(th), reg.far * std::sin(th));
+      m.add(t.to(f), reg.far * c[0], reg.far * c[1]);
       const int across = t.to(LevelTopology::next(t.twin[LevelTopology::next(g)]));
-      m.add(across, reg.across * std::cos(ph), reg.across * std::sin(ph));
+      m.add(across, reg.across * c[2], reg.across * c[3]);
     }
     return MaskKind::Regular;
   }
@@ -242,30 +255,42 @@ TangentMasks limit_tangent_masks(const LevelTopology& t, const RegularMask& regu
   if (last < 0) last = t.num_vertices;
   if (first < 0 || first > last || last > t.num_vertices) throw InvalidInput("tangent masks: vertex range out of bounds");
   const int rows = last - first;
-  // Two passes: masks into per-thread buffers with their sizes, then packed.
-  std::vector<MaskEntries> tmp(rows);
   TangentMasks out;
   out.first_row = first;
   out.kind.resize(rows);
-#pragma omp parallel if (rows > 20000)
+  out.offsets.assign(rows + 1, 0);
+  // Each thread builds the masks of one contiguous block of rows into flat
+  // buffers of its own (row sizes into offsets[r + 1]); the blocks are then
+  // concatenated in order.
+  const int threads = rows > 20000 ? std::max(1, omp_get_max_threads()) : 1;
+  std::vector<MaskEntries> block(static_cast<size_t>(threads));
+#pragma omp parallel num_threads(threads)
   {
+    const int id = omp_get_thread_num(), nt = omp_get_num_threads();
+    const int r0 = static_cast<int>(static_cast<long long>(rows) * id / nt);
+    const int r1 = static_cast<int>(static_cast<long long>(rows) * (id + 1) / nt);
     std::vector<int> fan;
     MaskEntries m;
-#pragma omp for schedule(static)
-    for (int r = 0; r < rows; ++r) {
+    MaskEntries& mine = block[static_cast<size_t>(id)];
+    mine.cols.reserve(static_cast<size_t>(r1 - r0) * 18);
+    mine.w1.reserve(mine.cols.capacity());
+    mine.w2.reserve(mine.cols.capacity());
+    for (int r = r0; r < r1; ++r) {
       out.kind[r] = build_mask(t, regular, tension, first + r, fan, m);
-      tmp[r] = m;
+      out.offsets[r + 1] = static_cast<int>(m.cols.size());
+      mine.cols.insert(mine.cols.end(), m.cols.begin(), m.cols.end());
+      mine.w1.insert(mine.w1.end(), m.w1.begin(), m.w1.end());
+      mine.w2.insert(mine.w2.end(), m.w2.begin(), m.w2.end());
     }
   }
-  out.offsets.assign(rows + 1, 0);
-  for (int r = 0; r < rows; ++r) out.offsets[r + 1] = out.offsets[r] + static_cast<int>(tmp[r].cols.size());
-  out.cols.resize(out.offsets[rows]);
-  out.w1.resize(out.offsets[rows]);
-  out.w2.resize(out.offsets[rows]);
-  for (int r = 0; r < rows; ++r) {
-    std::copy(tmp[r].cols.begin(), tmp[r].cols.end(), out.cols.begin() + out.offsets[r]);
-    std::copy(tmp[r].w1.begin(), tmp[r].w1.end(), out.w1.begin() + out.offsets[r]);
-    std::copy(tmp[r].w2.begin(), tmp[r].w2.end(), out.w2.begin() + out.offsets[r]);
+  for (int r = 0; r < rows; ++r) out.offsets[r + 1] += out.offsets[r];
+  out.cols.reserve(out.offsets[rows]);
+  out.w1.reserve(out.offsets[rows]);
+  out.w2.reserve(out.offsets[rows]);
+  for (const MaskEntries& b : block) {
+    out.cols.insert(out.cols.end(), b.cols.begin(), b.cols.end());
+    out.w1.insert(out.w1.end(), b.w1.begin(), b.w1.end());
+    out.w2.insert(out.w2.end(), b.w2.begin(), b.w2.end());
   }
   return out;
 }
