@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "headforge/core/errors.h"
+#include "headforge/subdiv/large_buffers.h"
 
 namespace headforge::subdiv {
 
@@ -260,8 +261,10 @@ TangentMasks limit_tangent_masks(const LevelTopology& t, const RegularMask& regu
   out.kind.resize(rows);
   out.offsets.assign(rows + 1, 0);
   // Each thread builds the masks of one contiguous block of rows into flat
-  // buffers of its own (row sizes into offsets[r + 1]); the blocks are then
-  // concatenated in order.
+  // buffers of its own (row sizes into offsets[r + 1]); then the offsets are
+  // summed and every thread copies its block into place. The buffers are
+  // large at level 3 (tens of MB) and prefaulted with huge pages
+  // (large_buffers.h): first-touch page faults cost more than the masks.
   const int threads = rows > 20000 ? std::max(1, omp_get_max_threads()) : 1;
   std::vector<MaskEntries> block(static_cast<size_t>(threads));
 #pragma omp parallel num_threads(threads)
@@ -272,9 +275,13 @@ TangentMasks limit_tangent_masks(const LevelTopology& t, const RegularMask& regu
     std::vector<int> fan;
     MaskEntries m;
     MaskEntries& mine = block[static_cast<size_t>(id)];
-    mine.cols.reserve(static_cast<size_t>(r1 - r0) * 18);
-    mine.w1.reserve(mine.cols.capacity());
-    mine.w2.reserve(mine.cols.capacity());
+    const size_t expected = static_cast<size_t>(r1 - r0) * 18 + 64;  // a regular mask has 18 entries
+    mine.cols.reserve(expected);
+    mine.w1.reserve(expected);
+    mine.w2.reserve(expected);
+    detail::advise_huge_pages(mine.cols.data(), expected * sizeof(int));
+    detail::advise_huge_pages(mine.w1.data(), expected * sizeof(double));
+    detail::advise_huge_pages(mine.w2.data(), expected * sizeof(double));
     for (int r = r0; r < r1; ++r) {
       out.kind[r] = build_mask(t, regular, tension, first + r, fan, m);
       out.offsets[r + 1] = static_cast<int>(m.cols.size());
@@ -282,15 +289,19 @@ TangentMasks limit_tangent_masks(const LevelTopology& t, const RegularMask& regu
       mine.w1.insert(mine.w1.end(), m.w1.begin(), m.w1.end());
       mine.w2.insert(mine.w2.end(), m.w2.begin(), m.w2.end());
     }
-  }
-  for (int r = 0; r < rows; ++r) out.offsets[r + 1] += out.offsets[r];
-  out.cols.reserve(out.offsets[rows]);
-  out.w1.reserve(out.offsets[rows]);
-  out.w2.reserve(out.offsets[rows]);
-  for (const MaskEntries& b : block) {
-    out.cols.insert(out.cols.end(), b.cols.begin(), b.cols.end());
-    out.w1.insert(out.w1.end(), b.w1.begin(), b.w1.end());
-    out.w2.insert(out.w2.end(), b.w2.begin(), b.w2.end());
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int r = 0; r < rows; ++r) out.offsets[r + 1] += out.offsets[r];
+      const size_t total = static_cast<size_t>(out.offsets[rows]);
+      detail::resize_large(out.cols, total);
+      detail::resize_large(out.w1, total);
+      detail::resize_large(out.w2, total);
+    }
+    const size_t at = static_cast<size_t>(out.offsets[r0]);
+    std::copy(mine.cols.begin(), mine.cols.end(), out.cols.begin() + static_cast<std::ptrdiff_t>(at));
+    std::copy(mine.w1.begin(), mine.w1.end(), out.w1.begin() + static_cast<std::ptrdiff_t>(at));
+    std::copy(mine.w2.begin(), mine.w2.end(), out.w2.begin() + static_cast<std::ptrdiff_t>(at));
   }
   return out;
 }
