@@ -49,18 +49,17 @@ target_link_libraries(headforge_cgal PRIVATE Eigen3::Eigen CGAL::CGAL)
 add_library(headforge STATIC ${HEADFORGE_SOURCES} $<TARGET_OBJECTS:headforge_cgal>)
 target_include_directories(headforge PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(headforge PRIVATE ${HEADFORGE_WARNINGS})
-target_compile_definitions(headforge PUBLIC
-  HEADFORGE_VERSION="${PROJECT_VERSION}"
-  HEADFORGE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(headforge PUBLIC HEADFORGE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(headforge PUBLIC ${HEADFORGE_DEPS})
 # CGAL's link dependencies (GMP, MPFR) without its compile flags.
 find_library(HEADFORGE_GMPXX_LIBRARY gmpxx REQUIRED)
 find_library(HEADFORGE_GMP_LIBRARY gmp REQUIRED)
 find_library(HEADFORGE_MPFR_LIBRARY mpfr REQUIRED)
 target_link_libraries(headforge PRIVATE ${HEADFORGE_GMPXX_LIBRARY} ${HEADFORGE_MPFR_LIBRARY} ${HEADFORGE_GMP_LIBRARY})
-# Where load_generic_head() finds the committed generic head by default.
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/headforge/generic/generic_head.cpp PROPERTIES
-  COMPILE_DEFINITIONS "HEADFORGE_GENERIC_HEAD_DIR=\"${CMAKE_SOURCE_DIR}/assets/generic_head\"")
+# The source tree's absolute path is compiled into this one file (core/build_paths.h),
+# so that no other object depends on where the tree was checked out.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/headforge/core/build_paths.cpp PROPERTIES
+  COMPILE_DEFINITIONS "HEADFORGE_SOURCE_DIR=\"${CMAKE_SOURCE_DIR}\"")
 
 # ---- command-line program ----
 file(GLOB HEADFORGE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/cli/*.cpp)

@@ -17,6 +17,7 @@
 #include <memory>
 #include <random>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/align/closest_point_deform.h"
 #include "headforge/align/rbf_warp.h"
 #include "headforge/core/mesh_index.h"
@@ -67,8 +68,7 @@ struct DeformFixture {
   std::unique_ptr<MeshIndex> index;
   std::string error;
   DeformFixture() {
-    std::filesystem::path dir = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
-    if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) dir = env;
+    const std::filesystem::path dir = headforge::core::shared_data_dir();
     const auto src = dir / "ict" / "generic_neutral_mesh.obj", dst = dir / "ict" / "identity005.obj";
     if (!std::filesystem::exists(src) || !std::filesystem::exists(dst)) {
       error = "shared data (ict/generic_neutral_mesh.obj, ict/identity005.obj) not found";

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/anatomy/marching_cubes.h"
 #include "headforge/core/geometry.h"
 #include "headforge/io/packaged_data.h"
@@ -117,7 +118,7 @@ std::vector<Case> load_cases() {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skipping skull256: %s\n", e.what());
   }
-  const std::filesystem::path ct = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared/data/ct/head_ct.nrrd";
+  const std::filesystem::path ct = headforge::core::shared_data_dir() / "ct" / "head_ct.nrrd";
   if (std::filesystem::exists(ct)) {
     Volume v = read_volume(ct);
     out.push_back({"ct_skin", v, 550.0});

@@ -17,6 +17,7 @@
 #include <optional>
 #include <random>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/align/registration.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
@@ -33,10 +34,7 @@ using namespace headforge;
 
 std::optional<std::filesystem::path> ict_dir() {
   std::filesystem::path d;
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
-    d = std::filesystem::path(env) / "ict";
-  else
-    d = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  d = headforge::core::shared_data_dir() / "ict";
   if (!std::filesystem::exists(d / "generic_neutral_mesh.obj")) return std::nullopt;
   return d;
 }

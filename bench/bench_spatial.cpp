@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <random>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/spatial.h"
 #include "headforge/core/triangle_queries.h"
 #if __has_include("headforge/io/mesh_io.h")
@@ -71,8 +72,7 @@ hf::TriMesh synthetic_head() {
 
 hf::TriMesh load_head() {
 #ifdef HEADFORGE_BENCH_HAS_IO
-  std::filesystem::path dir = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) dir = env;
+  const std::filesystem::path dir = hf::core::shared_data_dir();
   const auto path = dir / "ict" / "generic_neutral_mesh.obj";
   if (std::filesystem::exists(path)) {
     hf::TriMesh m = hf::io::read_mesh(path);

@@ -43,6 +43,7 @@
 #include <memory>
 #include <random>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/subdiv/butterfly.h"
 #include "headforge/subdiv/hierarchy.h"
@@ -102,8 +103,7 @@ hf::TriMesh head4k() {
 }
 
 std::unique_ptr<hf::TriMesh> load_skin() {
-  std::filesystem::path dir = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) dir = env;
+  const std::filesystem::path dir = hf::core::shared_data_dir();
   const auto path = dir / "ict" / "generic_neutral_mesh.obj";
   if (!std::filesystem::exists(path)) {
     std::fprintf(stderr, "notice: %s not found; skin benchmarks are skipped\n", path.string().c_str());
@@ -125,7 +125,7 @@ std::unique_ptr<hf::TriMesh> load_skin() {
 /// The generic head control mesh (assets/generic_head), the mesh headforge
 /// animates; nullptr (benchmarks skipped) when the asset is absent.
 std::unique_ptr<hf::TriMesh> load_generic_head() {
-  const auto path = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  const auto path = hf::core::source_dir() / "assets" / "generic_head" / "control_mesh.ply";
   if (!std::filesystem::exists(path)) {
     std::fprintf(stderr, "notice: %s not found; generic-head benchmarks are skipped\n", path.string().c_str());
     return nullptr;

@@ -37,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/fit_scan.h"
@@ -230,10 +231,7 @@ TriMesh skin_only(const generic::IctHead& h) { return h.skin; }
 
 int main(int argc, char** argv) {
   std::filesystem::path ict;
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
-    ict = std::filesystem::path(env) / "ict";
-  else
-    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  ict = headforge::core::shared_data_dir() / "ict";
   int heads = 2, points = 300000;
   bool variants = true, realistic = true;
   std::string json_path;

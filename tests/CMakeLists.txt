@@ -11,9 +11,6 @@ foreach(src ${HEADFORGE_TEST_SOURCES})
   add_executable(${target} ${src})
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(${target} PRIVATE ${HEADFORGE_WARNINGS})
-  target_compile_definitions(${target} PRIVATE
-    HEADFORGE_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-    HEADFORGE_CLI_PATH="$<TARGET_FILE:headforge_cli>")
   target_link_libraries(${target} PRIVATE headforge GTest::gtest_main ${HEADFORGE_TEST_EXTRA_LIBS})
   add_dependencies(${target} headforge_cli)
   gtest_discover_tests(${target} WORKING_DIRECTORY ${CMAKE_BINARY_DIR} DISCOVERY_TIMEOUT 60

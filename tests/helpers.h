@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 
 #include <cstdlib>
@@ -17,16 +18,13 @@
 #include <string>
 
 #include "headforge/core/mesh.h"
+#include "headforge/core/build_paths.h"
 
 namespace headforge::test {
 
 /// The shared data folder, or nullopt when it is absent.
 inline std::optional<std::filesystem::path> data_dir() {
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) {
-    if (std::filesystem::is_directory(env)) return std::filesystem::path(env);
-    return std::nullopt;
-  }
-  const std::filesystem::path p = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
+  const std::filesystem::path p = core::shared_data_dir();
   if (std::filesystem::is_directory(p)) return std::filesystem::canonical(p);
   return std::nullopt;
 }
@@ -80,10 +78,13 @@ struct CliRun {
   std::string output;
 };
 
-/// Path of the CLI under test: $HEADFORGE_CLI (set by ctest) or the build's.
+/// Path of the CLI under test: $HEADFORGE_CLI (set by ctest), else the
+/// `headforge` beside this test executable (the build puts both in bin/).
 inline std::string cli_path() {
   if (const char* env = std::getenv("HEADFORGE_CLI"); env && *env) return env;
-  return HEADFORGE_CLI_PATH;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return (ec ? std::filesystem::path("headforge") : self.parent_path() / "headforge").string();
 }
 
 /// Runs `headforge ARGS` through the shell (ARGS is shell syntax).
@@ -107,6 +108,37 @@ inline TriMesh tetrahedron() {
   m.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
   m.F.resize(4, 3);
   m.F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  return m;
+}
+
+/// UV ellipsoid with radii (a, b, c), `stacks` × `slices`, closed and
+/// outward, plus a Gaussian bump of height `bump` at the +Z pole's side.
+inline TriMesh bumped_ellipsoid(int stacks = 32, int slices = 64, double a = 1.0, double b = 1.3, double c = 0.8,
+                                double bump = 0.15) {
+  TriMesh m;
+  const int nv = 2 + (stacks - 1) * slices;
+  m.V.resize(nv, 3);
+  auto put = [&](int i, double th, double ph) {
+    Eigen::Vector3d p(a * std::sin(th) * std::cos(ph), b * std::sin(th) * std::sin(ph), c * std::cos(th));
+    const Eigen::Vector3d centre(0.3, 0.2, 0.7);
+    p *= 1.0 + bump * std::exp(-(p - centre).squaredNorm() / 0.1);
+    m.V.row(i) = p.transpose();
+  };
+  put(0, 0.0, 0.0);
+  put(nv - 1, M_PI, 0.0);
+  for (int i = 1; i < stacks; ++i)
+    for (int j = 0; j < slices; ++j) put(1 + (i - 1) * slices + j, M_PI * i / stacks, 2 * M_PI * j / slices);
+  std::vector<Eigen::Vector3i> F;
+  auto id = [&](int i, int j) { return 1 + (i - 1) * slices + (j % slices); };
+  for (int j = 0; j < slices; ++j) F.emplace_back(0, id(1, j), id(1, j + 1));
+  for (int i = 1; i + 1 < stacks; ++i)
+    for (int j = 0; j < slices; ++j) {
+      F.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
+      F.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
+    }
+  for (int j = 0; j < slices; ++j) F.emplace_back(nv - 1, id(stacks - 1, j + 1), id(stacks - 1, j));
+  m.F.resize(static_cast<int>(F.size()), 3);
+  for (size_t f = 0; f < F.size(); ++f) m.F.row(static_cast<int>(f)) = F[f].transpose();
   return m;
 }
 

@@ -19,6 +19,7 @@
 #include "cli_common.h"
 #include "headforge/align/registration_study.h"
 #include "headforge/viz/chart.h"
+#include "headforge/core/build_paths.h"
 
 namespace headforge::cli {
 
@@ -46,8 +47,7 @@ TriMesh leading_vertices(const TriMesh& m, int n) {
 }
 
 fs::path default_data_dir() {
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env) return env;
-  return fs::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data";
+  return core::shared_data_dir();
 }
 
 /// An ICT head's skin (vertices 0..11247: face, head and neck) with its 68

@@ -7,7 +7,6 @@
 #include "headforge/align/registration_study.h"
 #include "headforge/core/errors.h"
 #include "helpers.h"
-#include "study_fixtures.h"
 
 using namespace headforge;
 using namespace headforge::align;

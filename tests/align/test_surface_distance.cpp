@@ -15,29 +15,7 @@ namespace {
 
 /// UV sphere of radius r, closed, outward faces.
 TriMesh uv_sphere(int stacks, int slices, double r = 1.0) {
-  TriMesh m;
-  const int nv = 2 + (stacks - 1) * slices;
-  m.V.resize(nv, 3);
-  m.V.row(0) << 0, 0, r;
-  m.V.row(nv - 1) << 0, 0, -r;
-  for (int i = 1; i < stacks; ++i)
-    for (int j = 0; j < slices; ++j) {
-      const double th = M_PI * i / stacks, ph = 2 * M_PI * j / slices;
-      m.V.row(1 + (i - 1) * slices + j) << r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph),
-          r * std::cos(th);
-    }
-  std::vector<Eigen::Vector3i> F;
-  auto id = [&](int i, int j) { return 1 + (i - 1) * slices + (j % slices); };
-  for (int j = 0; j < slices; ++j) F.emplace_back(0, id(1, j), id(1, j + 1));
-  for (int i = 1; i + 1 < stacks; ++i)
-    for (int j = 0; j < slices; ++j) {
-      F.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
-      F.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
-    }
-  for (int j = 0; j < slices; ++j) F.emplace_back(nv - 1, id(stacks - 1, j + 1), id(stacks - 1, j));
-  m.F.resize(static_cast<int>(F.size()), 3);
-  for (size_t f = 0; f < F.size(); ++f) m.F.row(static_cast<int>(f)) = F[f].transpose();
-  return m;
+  return test::bumped_ellipsoid(stacks, slices, r, r, r, 0.0);
 }
 
 TriMesh translated(TriMesh m, const Eigen::RowVector3d& t) {

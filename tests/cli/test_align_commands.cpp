@@ -6,7 +6,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "../align/study_fixtures.h"
 #include "headforge/align/registration.h"
 #include "headforge/io/mesh_io.h"
 #include "helpers.h"

@@ -195,31 +195,7 @@ TEST(PointIndex, MovedIndexStillWorks) {
 // Icosphere refined `levels` times by midpoint subdivision, each vertex moved
 // radially by a smooth bump: a closed, star-shaped, outward-oriented surface.
 TriMesh bumpy_sphere(int levels, double bump = 0.15) {
-  TriMesh m = test::icosahedron();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    std::vector<Eigen::Vector3d> verts;
-    for (int i = 0; i < m.V.rows(); ++i) verts.push_back(m.V.row(i).transpose());
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      verts.push_back((verts[a] + verts[b]).normalized());
-      return mid[key] = static_cast<int>(verts.size()) - 1;
-    };
-    RowMatX3i F(4 * m.F.rows(), 3);
-    for (int f = 0; f < m.F.rows(); ++f) {
-      const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
-      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      F.row(4 * f + 0) << a, ab, ca;
-      F.row(4 * f + 1) << ab, b, bc;
-      F.row(4 * f + 2) << ca, bc, c;
-      F.row(4 * f + 3) << ab, bc, ca;
-    }
-    m.V.resize(static_cast<Eigen::Index>(verts.size()), 3);
-    for (size_t i = 0; i < verts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = verts[i].transpose();
-    m.F = F;
-  }
+  TriMesh m = test::geodesic_sphere(1.0, levels);
   for (int i = 0; i < m.V.rows(); ++i) {
     const Eigen::Vector3d u = m.V.row(i).transpose();
     m.V.row(i) *= 1.0 + bump * std::sin(3 * u.x()) * std::sin(4 * u.y() + 1) * std::sin(5 * u.z() + 2);

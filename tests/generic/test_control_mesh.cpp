@@ -7,6 +7,7 @@
 #include <map>
 #include <set>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/topology.h"
 #include "headforge/generic/control_mesh.h"
 #include "headforge/generic/ict_source.h"
@@ -18,7 +19,7 @@ namespace {
 using namespace headforge;
 using namespace headforge::generic;
 
-const std::filesystem::path kAsset = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+const std::filesystem::path kAsset = headforge::core::source_dir() / "assets" / "generic_head" / "control_mesh.ply";
 
 TriMesh asset() {
   static const TriMesh mesh = io::read_mesh(kAsset);

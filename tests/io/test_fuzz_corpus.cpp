@@ -5,6 +5,7 @@
 
 #include <filesystem>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/io/file_util.h"
 #include "headforge/io/obj.h"
@@ -34,7 +35,7 @@ int run_dir(const fs::path& dir, const std::function<void(const std::string&, co
 }
 
 void run_format(const std::string& format, const std::function<void(const std::string&, const std::string&)>& parse) {
-  const fs::path root(HEADFORGE_SOURCE_DIR);
+  const fs::path root = headforge::core::source_dir();
   const int seeds = run_dir(root / "fuzz" / "corpus" / format, parse);
   run_dir(root / "tests" / "io" / "corpus" / format, parse);
   EXPECT_GT(seeds, 0) << "no seeds for " << format;

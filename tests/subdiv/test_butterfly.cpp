@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <random>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/io/mesh_io.h"
@@ -359,7 +360,7 @@ TEST(Butterfly, OneShotEqualsThePrecomputedLevels) {
   const Topology ct = build_topology(closed);
   for (int e = 0; e < static_cast<int>(ct.edges.size()); e += 7) creased.creases.push_back(ct.edges[e]);
   cases.push_back({closed, creased});
-  const auto head = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  const auto head = headforge::core::source_dir() / "assets" / "generic_head" / "control_mesh.ply";
   if (std::filesystem::exists(head)) cases.push_back({io::read_mesh(head), {}});
   for (size_t c = 0; c < cases.size(); ++c) {
     const TriMesh& m = cases[c].first;
@@ -518,7 +519,7 @@ namespace {
 // (assets/generic_head, open at the neck). Levels 1–4 must neither flip a
 // child face against its parent nor introduce self-intersections.
 TEST(Butterfly, GenericHeadRefinesWithoutFlipsOrSelfIntersections) {
-  const auto path = std::filesystem::path(HEADFORGE_SOURCE_DIR) / "assets" / "generic_head" / "control_mesh.ply";
+  const auto path = headforge::core::source_dir() / "assets" / "generic_head" / "control_mesh.ply";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "generic head asset not found: " << path;
   const TriMesh m = io::read_mesh(path);
   const int levels = test::sanitized_build() ? 2 : 4;

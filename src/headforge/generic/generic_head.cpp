@@ -5,12 +5,13 @@
 #include "headforge/core/errors.h"
 #include "headforge/io/file_util.h"
 #include "headforge/io/mesh_io.h"
+#include "headforge/core/build_paths.h"
 
 namespace headforge::generic {
 
 std::filesystem::path default_generic_head_dir() {
   if (const char* env = std::getenv("HEADFORGE_GENERIC_DIR"); env && *env) return std::filesystem::path(env);
-  return std::filesystem::path(HEADFORGE_GENERIC_HEAD_DIR);
+  return core::source_dir() / "assets" / "generic_head";
 }
 
 GenericHead load_generic_head(const std::filesystem::path& dir) {
