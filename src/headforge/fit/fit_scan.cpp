@@ -33,15 +33,21 @@ RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
   return out;
 }
 
-StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points, double diag,
-                     double seconds) {
+StageMetrics measure(const std::string& name, const TriMesh& mesh, const RowMatX3d& points,
+                     const std::vector<char>& isolated, double diag, double seconds) {
   StageMetrics m;
   m.name = name;
-  const FitDistances d = point_to_surface_distances(mesh, points);
-  m.mean = d.mean;
-  m.max = d.max;
-  m.mean_percent = 100.0 * d.mean / diag;
-  m.max_percent = 100.0 * d.max / diag;
+  const MeshIndex index(mesh);
+  const Eigen::VectorXd d = index.closest_points(points).distance;
+  if (d.size() > 0) {
+    m.mean = d.mean();
+    m.max = d.maxCoeff();
+  }
+  for (Eigen::Index i = 0; i < d.size(); ++i)
+    if (!isolated[static_cast<size_t>(i)]) m.inlier_max = std::max(m.inlier_max, d[i]);
+  m.mean_percent = 100.0 * m.mean / diag;
+  m.max_percent = 100.0 * m.max / diag;
+  m.inlier_max_percent = 100.0 * m.inlier_max / diag;
   m.seconds = seconds;
   return m;
 }
@@ -165,32 +171,38 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   if (options.scan_faces.rows() > 0 &&
       (options.scan_faces.minCoeff() < 0 || options.scan_faces.maxCoeff() >= scan.size()))
     throw InvalidInput("the scan's triangles refer to points that do not exist");
-  // Landmarks given: matched by name to the model's.
+  // Landmarks (given, or found on the scan after stage 1): matched by name
+  // to the model's.
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
-  if (!options.landmark_weights.empty() && options.landmark_weights.size() != options.landmarks.size())
-    throw InvalidInput("the landmark weights do not match the landmarks in number");
-  for (size_t li = 0; li < options.landmarks.size(); ++li) {
-    const auto& [name, target] = options.landmarks[li];
-    const double lw = options.landmark_weights.empty() ? 1.0 : options.landmark_weights[li];
-    if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
-    if (lw == 0.0) continue;
-    const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
-                                 [&](const ModelLandmark& l) { return l.name == name; });
-    if (it == model.landmarks.end()) {
-      result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
-      continue;
+  auto match_landmarks = [&](const std::vector<std::pair<std::string, Eigen::Vector3d>>& given,
+                             const std::vector<double>& weights) {
+    if (!weights.empty() && weights.size() != given.size())
+      throw InvalidInput("the landmark weights do not match the landmarks in number");
+    for (size_t li = 0; li < given.size(); ++li) {
+      const auto& [name, target] = given[li];
+      const double lw = weights.empty() ? 1.0 : weights[li];
+      if (!(lw >= 0.0) || !std::isfinite(lw)) throw InvalidInput("landmark '" + name + "' has a negative weight");
+      if (lw == 0.0) continue;
+      const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
+                                   [&](const ModelLandmark& l) { return l.name == name; });
+      if (it == model.landmarks.end()) {
+        result.warnings.push_back("landmark '" + name + "' is not a landmark of the generic model: ignored");
+        continue;
+      }
+      if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
+        throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
+      landmark_targets.push_back({it->face, it->bary, target, lw});
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
+      lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
+      lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
+      lm_generic.row(lm_generic.rows() - 1) = g.transpose();
+      lm_scan.row(lm_scan.rows() - 1) = target.transpose();
     }
-    if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
-      throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-    landmark_targets.push_back({it->face, it->bary, target, lw});
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
-    lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
-    lm_scan.conservativeResize(lm_scan.rows() + 1, 3);
-    lm_generic.row(lm_generic.rows() - 1) = g.transpose();
-    lm_scan.row(lm_scan.rows() - 1) = target.transpose();
-  }
+  };
+  match_landmarks(options.landmarks, options.landmark_weights);
+  const bool user_landmarks = !landmark_targets.empty();
   if (landmark_targets.size() >= 4) {
     // Stage 1 from the landmarks: the similarity through them.
     align::RegistrationOptions ro;
@@ -207,7 +219,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   } else {
     result.initial = align_silhouettes(model.control, scan, o1);
   }
-  if (landmark_targets.empty() && options.max_silhouette_mismatch > 0.0 &&
+  if (!user_landmarks && options.max_silhouette_mismatch > 0.0 &&
       result.initial.xor_score > options.max_silhouette_mismatch) {
     std::ostringstream e;
     e << "the scan does not look like a head: its silhouettes differ from the generic head's by "
@@ -215,8 +227,9 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       << 100.0 * options.max_silhouette_mismatch << "% accepted)";
     throw InvalidInput(e.str());
   }
-  if (options.affine_icp_iterations > 0) {
-    // Points kept by the planes of the silhouette alignment, subsampled.
+  auto affine_icp = [&]() {
+    if (options.affine_icp_iterations <= 0) return;
+    // Points kept by the planes of the current alignment, subsampled.
     std::vector<int> idx;
     for (int i = 0; i < scan.size(); ++i)
       if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
@@ -233,6 +246,21 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     result.initial.final_scan_planes.clear();
     for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
     for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
+  };
+  affine_icp();
+  // Landmarks found on the scan (no landmarks given): the map then moves
+  // again, now with them.
+  if (!user_landmarks && options.landmark_source) {
+    const auto t_detect = Clock::now();
+    const FoundLandmarks found = options.landmark_source(scan, result.initial.transform, model);
+    for (const std::string& w : found.warnings) result.warnings.push_back(w);
+    std::vector<double> weights = found.weights;
+    if (weights.empty()) weights.assign(found.landmarks.size(), 1.0);
+    for (double& w : weights) w *= options.found_landmark_weight;
+    match_landmarks(found.landmarks, weights);
+    result.found_landmarks = static_cast<int>(landmark_targets.size());
+    if (!landmark_targets.empty()) affine_icp();
+    result.landmark_seconds = seconds_since(t_detect);
   }
   TriMesh current = model.control;
   current.N.resize(0, 3);
@@ -252,7 +280,25 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   }
   const RowMatX3d metric = even_subsample(kept, options.metric_points);
   result.metric_points = static_cast<int>(metric.rows());
-  result.stages.push_back(measure("initial_alignment", current, metric, diag, s1));
+  const PointIndex kept_index(kept);
+  std::vector<char> isolated(static_cast<size_t>(metric.rows()), 0);
+  if (options.isolation_neighbours > 0 && kept.rows() > options.isolation_neighbours) {
+    const KnnResult knn = kept_index.knn(metric, options.isolation_neighbours + 1);
+    std::vector<double> spacing(static_cast<size_t>(metric.rows()), 0.0);
+    for (Eigen::Index i = 0; i < metric.rows(); ++i) {
+      double sum = 0.0;
+      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+      spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
+    }
+    std::vector<double> sorted = spacing;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double limit = options.isolation_factor * sorted[sorted.size() / 2];
+    for (size_t i = 0; i < spacing.size(); ++i) {
+      isolated[i] = spacing[i] > limit;
+      result.isolated_points += isolated[i];
+    }
+  }
+  result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
 
   // ---- stage 2 ----
   t = Clock::now();
@@ -267,7 +313,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     result.local.V = current.V;
     if (model.boxes.empty()) result.warnings.push_back("the generic model has no feature boxes: local fitting skipped");
   }
-  result.stages.push_back(measure("local_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("local_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 3 ----
   t = Clock::now();
@@ -280,7 +326,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   result.global = fit_global(current, scan, o3);
   current.V = result.global.V;
   result.control = current;
-  result.stages.push_back(measure("global_fitting", current, metric, diag, seconds_since(t)));
+  result.stages.push_back(measure("global_fitting", current, metric, isolated, diag, seconds_since(t)));
 
   // ---- stage 4: the displaced hierarchy ----
   if (options.levels > 0) {
@@ -298,9 +344,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       PointCloud target_cloud;
       target_cloud.P = kept;
       // Median spacing of the scan points (from a few thousand of them).
-      const PointIndex index(kept);
       const RowMatX3d probes = even_subsample(kept, 4000);
-      const KnnResult knn = index.knn(probes, 2);
+      const KnnResult knn = kept_index.knn(probes, 2);
       std::vector<double> spacing;
       for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i)
         if (knn.sq_distances.cols() > 1) spacing.push_back(std::sqrt(knn.sq_distances(i, 1)));
@@ -324,7 +369,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     ho.reporter = options.reporter;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
-    result.stages.push_back(measure("subdivision", finest, metric, diag, seconds_since(t)));
+    result.stages.push_back(measure("subdivision", finest, metric, isolated, diag, seconds_since(t)));
   }
 
   // ---- landmarks ----
@@ -347,13 +392,17 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
 std::string format_stage_table(const FitResult& r) {
   std::ostringstream out;
   out << std::left << std::setw(20) << "stage" << std::right << std::setw(12) << "mean" << std::setw(12) << "max"
-      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(10) << "time s" << "\n";
+      << std::setw(10) << "mean %" << std::setw(10) << "max %" << std::setw(12) << "inl. max %" << std::setw(10)
+      << "time s" << "\n";
   for (const StageMetrics& s : r.stages) {
     out << std::left << std::setw(20) << s.name << std::right << std::setprecision(4) << std::setw(12) << s.mean
         << std::setw(12) << s.max << std::fixed << std::setprecision(3) << std::setw(10) << s.mean_percent
-        << std::setw(10) << s.max_percent << std::setprecision(2) << std::setw(10) << s.seconds << "\n";
+        << std::setw(10) << s.max_percent << std::setw(12) << s.inlier_max_percent << std::setprecision(2)
+        << std::setw(10) << s.seconds << "\n";
     out.unsetf(std::ios::fixed);
   }
+  out << "(inl. max: over the " << r.metric_points - r.isolated_points << " of " << r.metric_points
+      << " points that are not isolated)\n";
   return out.str();
 }
 
