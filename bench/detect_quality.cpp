@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/detect/face_landmarks.h"
 #include "headforge/fit/generic_model.h"
@@ -69,11 +70,7 @@ std::string cell(const Stats& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::filesystem::path ict;
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
-    ict = std::filesystem::path(env) / "ict";
-  else
-    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  std::filesystem::path ict = core::shared_data_dir() / "ict";
   int heads = 3, points = 300000;
   unsigned first_seed = 101;
   detect::FaceLandmarkOptions dopt;
