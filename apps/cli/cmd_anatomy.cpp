@@ -26,18 +26,23 @@ namespace {
 
 struct AnatomyArgs {
   std::string volume, output, face, generic, fillmask, discardmask;
-  bool isosurface_face = false, no_snap = false;
+  bool isosurface_face = false, no_snap = false, no_refine = false;
+  int refine_rounds = 8;
   int face_levels = 2;
   double skin_iso = std::nan(""), bone_iso = std::nan("");
   int rows = 128, columns = 256;
 };
 
 /// Front and side views (patient LPS frame: face towards −y, +z superior)
-/// of the face mesh coloured by thickness, with a colour bar.
-viz::Image thickness_picture(const TriMesh& face, const Eigen::VectorXd& t, double lo, double hi) {
+/// of a mesh coloured by a per-vertex value (NaN: grey), with a colour bar.
+viz::Image heat_picture(const TriMesh& face, const Eigen::VectorXd& t, double lo, double hi, const std::string& label) {
   TriMesh coloured = face;
   coloured.C.resize(face.num_vertices(), 3);
   for (int v = 0; v < face.num_vertices(); ++v) {
+    if (std::isnan(t[v])) {
+      coloured.C.row(v) << 0.6, 0.6, 0.6;
+      continue;
+    }
     const viz::Rgb c = viz::map_color((t[v] - lo) / std::max(hi - lo, 1e-9));
     coloured.C.row(v) << c.r / 255.0, c.g / 255.0, c.b / 255.0;
   }
@@ -52,8 +57,37 @@ viz::Image thickness_picture(const TriMesh& face, const Eigen::VectorXd& t, doub
     r.draw_mesh(coloured, style);
     views.push_back(viz::with_caption(r.image(), name));
   }
-  views.push_back(viz::colorbar(lo, hi, "skin thickness (mm)", viz::Colormap::Viridis, 480));
+  views.push_back(viz::colorbar(lo, hi, label, viz::Colormap::Viridis, 480));
   return viz::hstack(views);
+}
+
+/// The face mesh against the outer skin (anatomy/face_refine.h says which
+/// vertices are compared).
+nlohmann::json distance_json(const anatomy::FaceSkinDistance& d) {
+  nlohmann::json regions = nlohmann::json::object();
+  for (const auto& g : d.regions)
+    regions[g.name] = {{"isd", g.isd},
+                       {"face_to_skin_mean", g.face_to_skin_mean},
+                       {"skin_to_face_mean", g.skin_to_face_mean},
+                       {"face_vertices", g.face_vertices},
+                       {"skin_vertices", g.skin_vertices}};
+  return {{"isd", d.isd},
+          {"face_to_skin_mean", d.face_to_skin.mean},
+          {"face_to_skin_rms", d.face_to_skin.rms},
+          {"face_to_skin_max", d.face_to_skin.max},
+          {"face_vertices_compared", d.face_to_skin.count},
+          {"face_vertices_beyond_volume", d.face_excluded},
+          {"skin_to_face_mean", d.skin_to_face.mean},
+          {"skin_to_face_rms", d.skin_to_face.rms},
+          {"skin_to_face_max", d.skin_to_face.max},
+          {"skin_vertices_compared", d.skin_to_face.count},
+          {"skin_vertices_beyond_face_boundary", d.skin_excluded},
+          {"skin_share_beyond_1mm", d.skin_beyond_1mm},
+          {"skin_share_beyond_2mm", d.skin_beyond_2mm},
+          {"skin_share_beyond_5mm", d.skin_beyond_5mm},
+          {"regions", regions},
+          {"compared", "face-mesh vertices to the outer skin (not beyond the volume's cut) and outer-skin vertices "
+                       "to the face mesh (not beyond its boundary)"}};
 }
 
 }  // namespace
@@ -69,6 +103,10 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
   sub->add_option("--generic", a->generic, "Generic head folder to fit (control_mesh.ply + annotations.json)");
   sub->add_option("--face-levels", a->face_levels, "Hierarchy level of the fitted generic head used as the face mesh")
       ->check(CLI::Range(0, 3))
+      ->capture_default_str();
+  sub->add_flag("--no-refine", a->no_refine, "Keep the fitted face mesh as the fit left it (no refinement onto the skin)");
+  sub->add_option("--refine-rounds", a->refine_rounds, "Rounds of the face mesh's refinement onto the skin")
+      ->check(CLI::Range(1, 100))
       ->capture_default_str();
   sub->add_flag("--no-snap", a->no_snap, "Keep the fitted face mesh off the skin (no closest-point snap)");
   sub->add_flag("--isosurface-face", a->isosurface_face,
@@ -99,6 +137,8 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
         o.generic_head = &*head;
         o.face_fit.levels = a->face_levels;
         o.snap_face_to_skin = !a->no_snap;
+        o.refine_face = !a->no_refine;
+        o.refine.rounds = a->refine_rounds;
       }
       const anatomy::CtAnatomyResult r = anatomy::build_ct_anatomy(volume, face ? &*face : nullptr, {}, o);
 
@@ -133,7 +173,16 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
       thick.vertex_scalars["thickness"] = r.prisms.thickness;
       io::write_mesh(thick, out / "thickness.ply", wo);
       const double lo = 0.0, hi = std::max(1.0, r.thickness.max);
-      viz::write_png(thickness_picture(r.face, r.prisms.thickness, lo, hi), out / "thickness.png");
+      viz::write_png(heat_picture(r.face, r.prisms.thickness, lo, hi, "skin thickness (mm)"), out / "thickness.png");
+      {
+        // The outer skin coloured by its distance to the face mesh (grey: not compared).
+        Eigen::VectorXd d = Eigen::VectorXd::Constant(r.skin.num_vertices(), std::nan(""));
+        for (size_t i = 0; i < r.outer_surface.vertices.size(); ++i)
+          d[r.outer_surface.vertices[i]] = r.face_to_skin.skin_to_face_per_vertex[static_cast<Eigen::Index>(i)];
+        TriMesh outer = r.skin;
+        outer.F = r.outer_surface.mesh.F;
+        viz::write_png(heat_picture(outer, d, 0.0, 5.0, "outer skin to face mesh (mm)"), out / "skin_to_face.png");
+      }
       io::write_vtu(out / "prisms.vtu", anatomy::prism_grid(r.prisms.prisms, r.prisms.thickness));
 
       nlohmann::json j;
@@ -157,24 +206,31 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                        : r.face_fit ? "generic head fitted to the skin isosurface, level " +
                                           std::to_string(r.face_fit->level)
                                     : "skin isosurface at 4 mm voxels";
-      const auto& fs = r.face_to_skin;
-      j["face_to_skin_mm"] = {{"isd", fs.isd},
-                              {"face_to_skin_mean", fs.a_to_b.mean},
-                              {"face_to_skin_max", fs.a_to_b.max},
-                              {"skin_to_face_mean", fs.b_to_a.mean},
-                              {"hausdorff", fs.hausdorff},
-                              {"outer_skin_isd", r.outer_isd},
-                              {"outer_skin_isd_before_snap", r.outer_isd_before_snap},
-                              {"face_to_skin_mean_before_snap", r.face_to_skin_mean_before_snap},
-                              {"snapped_vertices", r.snap ? r.snap->num_moved : 0},
-                              {"folded_vertices_before_unfold", r.unfold.folded_before},
-                              {"folded_vertices_after_unfold", r.unfold.folded_after},
-                              {"unfold_vertices_moved", r.unfold.vertices_moved},
-                              {"unfold_max_move", r.unfold.max_move},
-                              {"outer_skin_to_face_mean", r.outer_skin_to_face_mean},
-                              {"outer_skin_vertices", r.outer_skin.outer_count},
-                              {"outer_skin_vertices_compared", r.outer_skin_compared},
-                              {"skin_vertices", r.skin.num_vertices()}};
+      j["face_to_skin_mm"] = distance_json(r.face_to_skin);
+      if (r.face_to_skin_fitted) j["face_to_skin_mm"]["as_fitted"] = distance_json(*r.face_to_skin_fitted);
+      if (r.refine) {
+        nlohmann::json rounds = nlohmann::json::array();
+        for (const auto& rd : r.refine->rounds)
+          rounds.push_back({{"stiffness", rd.stiffness},
+                            {"face_matches", rd.face_matches},
+                            {"skin_matches", rd.skin_matches},
+                            {"face_to_skin_mean", rd.face_to_skin_mean},
+                            {"skin_to_face_mean", rd.skin_to_face_mean}});
+        j["face_refinement"] = {{"rounds", rounds},
+                                {"mean_move_mm", r.refine->mean_move},
+                                {"max_move_mm", r.refine->max_move},
+                                {"solver_iterations", r.refine->solver_iterations},
+                                {"match_seconds", r.refine->match_seconds},
+                                {"solve_seconds", r.refine->solve_seconds},
+                                {"seconds", r.refine->seconds}};
+      }
+      if (r.face_fit)
+        j["face_snap_and_unfold"] = {{"snapped_vertices", r.snap ? r.snap->num_moved : 0},
+                                     {"snap_mean_move_mm", r.snap ? r.snap->mean_displacement : 0.0},
+                                     {"folded_vertices_before_unfold", r.unfold.folded_before},
+                                     {"folded_vertices_after_unfold", r.unfold.folded_after},
+                                     {"unfold_vertices_moved", r.unfold.vertices_moved},
+                                     {"unfold_max_move_mm", r.unfold.max_move}};
       if (r.face_fit) {
         const auto& ff = *r.face_fit;
         nlohmann::json stages = nlohmann::json::array();

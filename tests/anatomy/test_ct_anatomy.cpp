@@ -54,7 +54,7 @@ TEST(CtAnatomy, SphereHeadHasTheKnownThickness) {
   // The face mesh is the skin isosurface at 4 mm voxels: it lies on the
   // skin to within the block averaging's shift (≤ 0.1 mm, above) plus the
   // chord error of 4 mm triangles on an 80 mm sphere (h²/8R ≈ 0.03 mm).
-  EXPECT_LT(r.face_to_skin.a_to_b.mean, 0.2);
+  EXPECT_LT(r.face_to_skin.face_to_skin.mean, 0.2);
   EXPECT_GT(r.outer_skin.outer_count, r.skin.num_vertices() * 9 / 10);
 }
 
@@ -76,9 +76,15 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   // 10% (measured: 4.6%; a wrong orientation or the table in the scan gives
   // 17% or more).
   EXPECT_LT(r.face_fit->fit.initial.xor_score, 0.10);
-  // Measured: 1.2 mm from the face mesh to the skin on average. 2.5 mm
-  // catches a fit that slips off the head (the table, the airway).
-  EXPECT_LT(r.face_to_skin.a_to_b.mean, 2.5);
+  // The face mesh against the outer skin over the part it represents
+  // (face_refine.h). Measured: ISD 4.0 mm as fitted, 1.2–1.3 mm after the
+  // refinement (face → skin 0.11 mm, skin → face 1.4–1.5 mm, mostly the
+  // metal-streak spikes at the mouth and the nostrils). 1.6 mm catches a
+  // refinement that stops pulling the face onto the skin (the nose, the chin).
+  ASSERT_TRUE(r.face_to_skin_fitted.has_value());
+  EXPECT_LT(r.face_to_skin.isd, 1.6);
+  EXPECT_LT(r.face_to_skin.isd, 0.5 * r.face_to_skin_fitted->isd);
+  EXPECT_LT(r.face_to_skin.face_to_skin.mean, 0.3);
   // The outer skin leaves out the table and the airway walls: measured 69%
   // of the skin's vertices.
   EXPECT_GT(r.outer_skin.outer_count, r.skin.num_vertices() / 2);

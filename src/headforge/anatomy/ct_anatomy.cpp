@@ -46,43 +46,12 @@ TriMesh isosurface(const Volume& volume, double iso, int smoothing, int threads,
   return std::move(r.mesh);
 }
 
-// ISD of the face mesh and the skin, and the same over the outer skin (see
-// CtAnatomyResult::outer_isd).
-void measure_face_to_skin(CtAnatomyResult& r, const MeshIndex& skin_index, int threads) {
-  const MeshIndex face_index(r.face);
-  auto& fs = r.face_to_skin;
-  fs.a_to_b = align::directed_distance(r.face.V, skin_index, false, threads);
-  const Topology topo = build_topology(r.face);
-  const ClosestPoints c = face_index.closest_points(r.skin.V, std::numeric_limits<double>::infinity(), threads);
-  double sum = 0, outer_sum = 0, sq = 0, max = 0;
-  int outer_count = 0;
-  for (int v = 0; v < r.skin.num_vertices(); ++v) {
-    const double d = c.distance[v];
-    sum += d;
-    sq += d * d;
-    max = std::max(max, d);
-    if (!r.outer_skin.outer.empty() && !r.outer_skin.outer[static_cast<size_t>(v)]) continue;
-    // On the boundary when every corner with weight lies on the boundary.
-    bool on_boundary = true;
-    for (int k = 0; k < 3; ++k)
-      if (c.bary(v, k) > 1e-9 && !topo.vertex_is_boundary[r.face.F(c.face[v], k)]) on_boundary = false;
-    if (on_boundary) continue;
-    outer_sum += d;
-    ++outer_count;
+void place_landmarks(CtAnatomyResult& r) {
+  if (!r.face_fit) return;
+  for (FaceLandmark& lm : r.face_fit->landmarks) {
+    lm.position.setZero();
+    for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
   }
-  const int ns = r.skin.num_vertices();
-  fs.b_to_a.count = ns;
-  fs.b_to_a.sum = sum;
-  fs.b_to_a.mean = sum / ns;
-  fs.b_to_a.rms = std::sqrt(sq / ns);
-  fs.b_to_a.max = max;
-  const auto& a = fs.a_to_b;
-  fs.isd = (a.sum + sum) / (a.count + ns);
-  fs.rms = std::sqrt((a.rms * a.rms * a.count + sq) / (a.count + ns));
-  fs.hausdorff = std::max(a.max, max);
-  r.outer_skin_compared = outer_count;
-  r.outer_skin_to_face_mean = outer_count ? outer_sum / outer_count : 0.0;
-  r.outer_isd = (a.sum + outer_sum) / (a.count + outer_count);
 }
 
 }  // namespace
@@ -144,6 +113,7 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     OuterSkinOptions oo = options.outer_skin;
     oo.threshold = 0.5 * (r.skin_iso + std::min(std::max(r.skin_iso, soft), r.bone_iso));
     r.outer_skin = outer_skin(volume, r.skin, oo);
+    r.outer_surface = outer_skin_surface(r.skin, r.outer_skin.outer);
   }
   timer.stop();
 
@@ -168,41 +138,39 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
   }
   timer.stop();
 
-  timer.start("face to skin distance");
-  {
-    const MeshIndex skin_index(r.skin);
-    if (r.face_fit && options.snap_face_to_skin) {
-      measure_face_to_skin(r, skin_index, options.threads);
-      r.outer_isd_before_snap = r.outer_isd;
-      r.face_to_skin_mean_before_snap = r.face_to_skin.a_to_b.mean;
+  if (r.face_fit) {
+    timer.start("fitted face to skin distance");
+    r.face_regions = r.face_fit->regions;
+    r.face_to_skin_fitted = face_skin_distance(r.face, r.outer_surface, r.face_regions, options.threads);
+    timer.stop();
+  }
+  if (r.face_fit && options.refine_face) {
+    timer.start("face refinement");
+    FaceRefineOptions ro = options.refine;
+    if (ro.threads == 0) ro.threads = options.threads;
+    r.refine = refine_face_to_skin(r.face, r.outer_surface, ro);
+    r.face.V = r.refine->V;
+    r.face.N.resize(0, 3);
+    timer.stop();
+  }
+  if (r.face_fit) {
+    timer.start("snap and unfold");
+    if (options.snap_face_to_skin) {
       align::ClosestPointDeformOptions so = options.snap;
       if (so.threads == 0) so.threads = options.threads;
-      timer.stop();
-      timer.start("snap and unfold");
-      r.snap = align::closest_point_deform(r.face, skin_index, so);
+      r.snap = align::closest_point_deform(r.face, *r.outer_surface.index, so);
       r.face.V = r.snap->V;
       r.face.N.resize(0, 3);
-      for (FaceLandmark& lm : r.face_fit->landmarks) {
-        lm.position.setZero();
-        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
-      }
     }
-    if (r.face_fit) {
-      // The fitted mesh folds where details or the snap put neighbouring
-      // vertices on the same sheet from both sides of a crease; wedges over
-      // a folded fan cannot all be valid.
-      r.unfold = unfold_surface(r.face);
-      for (FaceLandmark& lm : r.face_fit->landmarks) {
-        lm.position.setZero();
-        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
-      }
-    }
-    if (r.face_fit && options.snap_face_to_skin) {
-      timer.stop();
-      timer.start("face to skin distance");
-    }
-    measure_face_to_skin(r, skin_index, options.threads);
+    // The fitted mesh folds where details or the snap put neighbouring
+    // vertices on the same sheet from both sides of a crease; wedges over
+    // a folded fan cannot all be valid.
+    r.unfold = unfold_surface(r.face);
+    place_landmarks(r);
+    timer.stop();
   }
+  timer.start("face to skin distance");
+  r.face_to_skin = face_skin_distance(r.face, r.outer_surface, r.face_regions, options.threads);
   timer.stop();
 
   timer.start("skin thickness");

@@ -24,6 +24,7 @@
 #include "headforge/align/closest_point_deform.h"
 #include "headforge/align/surface_distance.h"
 #include "headforge/anatomy/ct_face_fit.h"
+#include "headforge/anatomy/face_refine.h"
 #include "headforge/anatomy/head_mask.h"
 #include "headforge/anatomy/iso_values.h"
 #include "headforge/anatomy/range_map.h"
@@ -69,7 +70,11 @@ struct CtAnatomyOptions {
   /// is given (null: the block-averaged skin isosurface below).
   const generic::GenericHead* generic_head = nullptr;
   CtFaceFitOptions face_fit;
-  /// After the fit, move the face mesh's vertices onto the skin surface by
+  /// After the fit, refine the face mesh onto the outer skin (face_refine.h:
+  /// non-rigid ICP with a Laplacian stiffness, correspondences both ways).
+  bool refine_face = true;
+  FaceRefineOptions refine;
+  /// After the refinement, move the face mesh's vertices onto the skin surface by
   /// the closest-point deformation of seed 002 §4.4 (align/closest_point_deform.h),
   /// within `snap.max_distance` and where the skin faces the same way.
   bool snap_face_to_skin = true;
@@ -106,22 +111,23 @@ struct CtAnatomyResult {
   bool face_given = false;
   /// The generic head fitted to the skin, when it gave the face mesh.
   std::optional<CtFaceFitResult> face_fit;
-  /// The closest-point snap of the fitted face (when done), and the face
-  /// mesh's ISD over the outer skin before it.
+  /// The refinement onto the outer skin and the closest-point snap of the
+  /// fitted face (when done).
+  std::optional<FaceRefineResult> refine;
   std::optional<align::ClosestPointDeformResult> snap;
-  double outer_isd_before_snap = 0.0, face_to_skin_mean_before_snap = 0.0;
-  /// Unfolding of the snapped face mesh (soft_tissue.h).
+  /// Unfolding of the refined face mesh (soft_tissue.h).
   UnfoldResult unfold;
-  /// Face mesh against the skin isosurface (ISD and both directions).
-  align::SurfaceDistanceResult face_to_skin;
   /// The outer skin (head_mask.h): skin vertices of the head's outside
-  /// surface, without cavity walls and support.
+  /// surface, without cavity walls and support, and its surface.
   OuterSkinResult outer_skin;
-  /// ISD over the outer skin: the face mesh's vertices to the skin surface
-  /// and the outer skin vertices whose closest face-mesh point is not on the
-  /// face mesh's boundary (the neck cut) to the face mesh, (d1 + d2)/(n1 + n2).
-  double outer_isd = 0.0, outer_skin_to_face_mean = 0.0;
-  int outer_skin_compared = 0;
+  OuterSkinSurface outer_surface;
+  /// Face mesh against the outer skin over the region it represents
+  /// (face_refine.h: ISD, both directions, per region), as the fit left it
+  /// (fitted face only) and in the end.
+  std::optional<FaceSkinDistance> face_to_skin_fitted;
+  FaceSkinDistance face_to_skin;
+  /// Regions of the generic head on the face mesh (fitted face only).
+  FaceRegions face_regions;
   /// Thickness at the face fit's named landmarks (as measured and
   /// interpolated, before prism repair), in
   /// the order of face_fit->landmarks.

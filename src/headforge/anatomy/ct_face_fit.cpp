@@ -93,6 +93,11 @@ CtFaceFitResult fit_face_to_skin(const TriMesh& skin, const std::vector<std::uin
     for (int v : generic::region_vertices(head.annotations, name)) coarse[static_cast<size_t>(v)] = 1;
   r.interpolate = refine_vertex_flags(levels, coarse);
   for (std::uint8_t f : r.interpolate) r.flagged += f ? 1 : 0;
+  for (const generic::Region& region : head.annotations.regions) {
+    std::vector<std::uint8_t> flags(static_cast<size_t>(head.control.num_vertices()), 0);
+    for (int v : region.vertices) flags[static_cast<size_t>(v)] = 1;
+    r.regions.emplace_back(region.name, refine_vertex_flags(levels, flags));
+  }
 
   const MeshIndex index(r.face);
   for (const generic::Landmark& lm : head.annotations.landmarks) {

@@ -24,6 +24,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "headforge/core/mesh.h"
@@ -66,6 +67,8 @@ struct CtFaceFitResult {
   TriMesh face;   ///< the face mesh (generic topology refined `levels` times)
   int level = 0;
   std::vector<std::uint8_t> interpolate;  ///< per face-mesh vertex
+  /// Every region of the annotations carried to the face mesh (as the flags).
+  std::vector<std::pair<std::string, std::vector<std::uint8_t>>> regions;
   int flagged = 0;
   std::vector<FaceLandmark> landmarks;
   int scan_points = 0;

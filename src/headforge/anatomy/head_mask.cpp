@@ -57,7 +57,7 @@ int radius_voxels(double mm, double spacing) { return std::max(0, static_cast<in
 OuterSkinResult outer_skin(const Volume& volume, const TriMesh& skin, const OuterSkinOptions& options) {
   validate_volume(volume, "CT volume");
   if (!std::isfinite(options.threshold)) throw InvalidInput("outer skin: the tissue threshold must be finite");
-  if (!(options.opening_mm >= 0 && options.margin_mm >= 0 && options.depth_mm >= 0))
+  if (!(options.opening_mm >= 0 && options.reconstruct_mm >= 0 && options.margin_mm >= 0 && options.depth_mm >= 0))
     throw InvalidInput("outer skin: the opening, margin and depth must not be negative");
   const Grid g{volume.dims[0], volume.dims[1], volume.dims[2]};
   Mask m(g.size());
@@ -68,6 +68,7 @@ OuterSkinResult outer_skin(const Volume& volume, const TriMesh& skin, const Oute
   }
   if (above == 0) throw ProcessingError("outer skin: no voxel lies above the tissue threshold");
 
+  const Mask tissue = m;
   // 2. In-plane opening (the first two voxel axes span a slice).
   const int ro[3] = {radius_voxels(options.opening_mm, volume.spacing[0]),
                      radius_voxels(options.opening_mm, volume.spacing[1]), 0};
@@ -111,6 +112,38 @@ OuterSkinResult outer_skin(const Volume& volume, const TriMesh& skin, const Oute
   for (size_t v = 0; v < g.size(); ++v) m[v] = label[v] == best ? 1 : 0;
   label.clear();
   label.shrink_to_fit();
+
+  // 3b. Reconstruction: the head grows back into the tissue by up to
+  // reconstruct_mm in-plane (one 3×3 dilation within the tissue per step),
+  // restoring what the opening cut off the head's own narrow parts.
+  const int steps = radius_voxels(options.reconstruct_mm, std::min(volume.spacing[0], volume.spacing[1]));
+  {
+    // Breadth-first, one ring of in-plane 8-neighbours per step.
+    const auto grow = [&](size_t v, std::vector<size_t>& next) {
+      const int i = static_cast<int>(v % g.nx), j = static_cast<int>((v / g.nx) % g.ny),
+                k = static_cast<int>(v / (static_cast<size_t>(g.nx) * g.ny));
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int a = i + di, b = j + dj;
+          if ((di == 0 && dj == 0) || a < 0 || b < 0 || a >= g.nx || b >= g.ny) continue;
+          const size_t w = g.at(a, b, k);
+          if (tissue[w] && !m[w]) {
+            m[w] = 2;  // grown (the seeding pass below must not grow from it)
+            next.push_back(w);
+          }
+        }
+    };
+    std::vector<size_t> front, next;
+    if (steps > 0)
+      for (size_t v = 0; v < g.size(); ++v)
+        if (m[v] == 1) grow(v, front);
+    for (int s = 1; s < steps && !front.empty(); ++s) {
+      next.clear();
+      for (size_t v : front) grow(v, next);
+      front.swap(next);
+    }
+    for (std::uint8_t& x : m) x = x ? 1 : 0;
+  }
 
   // 4. Fill the holes of each slice: background not reachable from the slice border.
 #pragma omp parallel for schedule(dynamic, 1)

@@ -11,7 +11,10 @@
 //     soft-tissue mode: thin foam and cloth fall below it);
 //  2. an in-plane opening (erosion then dilation by a square of
 //     `opening_mm` half-width in each axial slice) cuts thin supports off;
-//  3. the largest 6-connected component is the head;
+//  3. the largest 6-connected component is the head, grown back into the
+//     tissue by up to `reconstruct_mm` in-plane (the opening also cuts the
+//     head's own narrow parts: the nose, which an axial slice cuts into a
+//     thin wedge, and the ears);
 //  4. holes are filled slice by slice (2-D: enclosed cavities of each slice);
 //  5. a skin vertex is outer skin when its voxel lies within `margin_mm` of
 //     the filled head (so the support is left out) and not deeper inside it
@@ -31,6 +34,12 @@ struct OuterSkinOptions {
   /// Half-width of the in-plane opening square (mm): supports thinner than
   /// about twice this are cut off.
   double opening_mm = 3.0;
+  /// Regrowth of the opened head into the tissue (mm). The opening removes
+  /// the nose's front ~10 mm (shared CT: without regrowth the outer skin
+  /// had no nose at all from z = 95 to 130 mm, and the face fitted to it a
+  /// nose 5–10 mm too short); a support touching the head regrows by as
+  /// much, a strip next to the contact.
+  double reconstruct_mm = 12.0;
   /// Vertices farther than this from the filled head are dropped (mm).
   double margin_mm = 4.0;
   /// Vertices deeper than this inside the filled head are dropped (mm).
