@@ -7,16 +7,23 @@
 // vtkMarchingCubes and vtkFlyingEdges3D for each volume. Normals, gradients and
 // scalars are off in every tool.
 //
+// Then the whole CT anatomy pipeline on the shared CT (build_ct_anatomy with
+// the generic head fitted to the skin, refined, thickness and prisms), one
+// iteration per run, with the seconds of each step as counters.
+//
 //   build/bin/bench_anatomy --benchmark_min_time=0.5
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "headforge/anatomy/ct_anatomy.h"
 #include "headforge/anatomy/marching_cubes.h"
+#include "headforge/generic/generic_head.h"
 #include "headforge/core/geometry.h"
 #include "headforge/io/packaged_data.h"
 #include "headforge/io/volume_io.h"
@@ -229,8 +236,7 @@ void register_all() {
                                      const Case& c = cases()[i];
                                      anatomy::MarchingCubesOptions o;
                                      o.iso = c.iso;
-                                     o.threads = threads;
-                                     long long tris = 0;
+                                       long long tris = 0;
                                      for (auto _ : st) {
                                        auto r = anatomy::marching_cubes(c.volume, o);
                                        tris = r.mesh.num_faces();
@@ -277,6 +283,32 @@ void register_all() {
   }
 }
 
+void register_pipeline() {
+  const std::filesystem::path ct = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared/data/ct/head_ct.nrrd";
+  if (!std::filesystem::exists(ct)) return;
+  benchmark::RegisterBenchmark("ct_anatomy_pipeline/face_fit",
+                                 [ct](benchmark::State& st) {
+                                   const Volume v = read_volume(ct);
+                                   const generic::GenericHead head = generic::load_generic_head();
+                                   anatomy::CtAnatomyOptions o;
+                                   o.generic_head = &head;
+                                   anatomy::CtAnatomyResult r;
+                                   for (auto _ : st) {
+                                     r = anatomy::build_ct_anatomy(v, nullptr, {}, o);
+                                     benchmark::DoNotOptimize(r.prisms.thickness.data());
+                                   }
+                                   for (const auto& [name, sec] : r.seconds) {
+                                     std::string key = name;
+                                     std::replace(key.begin(), key.end(), ' ', '_');
+                                     st.counters[key] += sec;
+                                   }
+                                   st.counters["isd_mm"] = r.face_to_skin.isd;
+                                 })
+        ->Unit(benchmark::kSecond)
+        ->Iterations(1)
+        ->UseRealTime();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -287,6 +319,7 @@ int main(int argc, char** argv) {
 #endif
   print_comparison();
   register_all();
+  register_pipeline();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

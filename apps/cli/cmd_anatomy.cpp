@@ -18,6 +18,8 @@
 #include "headforge/io/mesh_io.h"
 #include "headforge/io/volume_io.h"
 #include "headforge/io/vtu.h"
+#include "headforge/subdiv/hierarchy.h"
+#include "headforge/subdiv/hierarchy_io.h"
 #include "headforge/viz/colormap.h"
 #include "headforge/viz/render.h"
 
@@ -61,6 +63,37 @@ viz::Image heat_picture(const TriMesh& face, const Eigen::VectorXd& t, double lo
   return viz::hstack(views);
 }
 
+/// The face given with --face: a `headforge fit` output folder (the level
+/// `wanted` of its hierarchy.hfh, or fewer when it has fewer; control.ply
+/// alone is level 0) or a mesh in the generic head's topology (its level
+/// from the triangle count: the control mesh's times 4^level). Sets `level`.
+TriMesh read_generic_topology_face(const std::string& path, const generic::GenericHead& head, int wanted, int& level) {
+  const std::filesystem::path p(path);
+  if (std::filesystem::is_directory(p)) {
+    if (std::filesystem::exists(p / "hierarchy.hfh")) {
+      const subdiv::Hierarchy h = subdiv::read_hierarchy(p / "hierarchy.hfh");
+      if (h.F0 != head.control.F)
+        throw InvalidInput((p / "hierarchy.hfh").string() + " is not a hierarchy of the generic head's control mesh");
+      level = std::min(wanted, h.levels());
+      return subdiv::hierarchy_level_mesh(h, level);
+    }
+    if (!std::filesystem::exists(p / "control.ply"))
+      throw InvalidInput(path + " is neither a mesh nor a headforge fit folder (no control.ply or hierarchy.hfh in it)");
+    level = 0;
+    TriMesh m = io::read_mesh(p / "control.ply");
+    if (m.F != head.control.F)
+      throw InvalidInput((p / "control.ply").string() + " is not in the generic head's topology");
+    return m;
+  }
+  TriMesh m = io::read_mesh(p);
+  long long expected = head.control.num_faces();
+  for (level = 0; level <= 3; ++level, expected *= 4)
+    if (m.num_faces() == expected) return m;  // the faces themselves are compared in build_ct_anatomy
+  throw InvalidInput(path + " is not in the generic head's topology (" + std::to_string(m.num_faces()) +
+                     " triangles; the control mesh has " + std::to_string(head.control.num_faces()) +
+                     " and each subdivision level 4 times as many)");
+}
+
 /// The face mesh against the outer skin (anatomy/face_refine.h says which
 /// vertices are compared).
 nlohmann::json distance_json(const anatomy::FaceSkinDistance& d) {
@@ -99,7 +132,9 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
   sub->add_option("VOLUME", a->volume, "CT volume: DICOM folder, .nii/.nii.gz, .nrrd, .mha/.mhd or .inr")->required();
   sub->add_option("-o,--output", a->output, "Output folder")->required();
   sub->add_option("--face", a->face,
-                  "Face mesh in the volume's patient coordinates (default: the generic head fitted to the CT skin)");
+                  "Face in the generic head's topology: a 'headforge fit' output folder or a mesh (control mesh or a "
+                  "subdivision level), registered to the CT by the landmarks of the generic head fitted to the skin "
+                  "(default: that fitted head itself)");
   sub->add_option("--generic", a->generic, "Generic head folder to fit (control_mesh.ply + annotations.json)");
   sub->add_option("--face-levels", a->face_levels, "Hierarchy level of the fitted generic head used as the face mesh")
       ->check(CLI::Range(0, 3))
@@ -129,18 +164,29 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
       o.reporter = ctx.reporter.get();
       if (!a->fillmask.empty()) o.fill_mask = anatomy::read_mask_png(a->fillmask, a->rows, a->columns);
       if (!a->discardmask.empty()) o.discard_mask = anatomy::read_mask_png(a->discardmask, a->rows, a->columns);
+      if (!a->face.empty() && a->isosurface_face)
+        throw InvalidInput("--face and --isosurface-face exclude each other");
       std::optional<TriMesh> face;
-      if (!a->face.empty()) face = io::read_mesh(a->face);
       std::optional<generic::GenericHead> head;
-      if (!face && !a->isosurface_face) {
+      if (!a->isosurface_face) {
         head = a->generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a->generic);
         o.generic_head = &*head;
         o.face_fit.levels = a->face_levels;
+        if (!a->face.empty()) {
+          face = read_generic_topology_face(a->face, *head, a->face_levels, o.face_fit.levels);
+          o.generic_topology_face = &*face;
+        }
         o.snap_face_to_skin = !a->no_snap;
         o.refine_face = !a->no_refine;
         o.refine.rounds = a->refine_rounds;
       }
-      const anatomy::CtAnatomyResult r = anatomy::build_ct_anatomy(volume, face ? &*face : nullptr, {}, o);
+      anatomy::CtAnatomyResult r;
+      try {
+        r = anatomy::build_ct_anatomy(volume, nullptr, {}, o);
+      } catch (const InvalidInput& e) {
+        if (a->face.empty() || std::string(e.what()).rfind("the given face mesh", 0) != 0) throw;
+        throw InvalidInput(a->face + ": " + e.what());
+      }
 
       // Everything is computed: now write (each file atomically).
       const std::filesystem::path out(a->output);
@@ -231,6 +277,14 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                                      {"folded_vertices_after_unfold", r.unfold.folded_after},
                                      {"unfold_vertices_moved", r.unfold.vertices_moved},
                                      {"unfold_max_move_mm", r.unfold.max_move}};
+      if (r.face_registration) {
+        const auto& fr = *r.face_registration;
+        j["face_registration"] = {{"model", "similarity"},
+                                  {"landmarks", static_cast<int>(fr.residuals.size())},
+                                  {"scale", fr.scale},
+                                  {"rms_mm", fr.rms},
+                                  {"max_residual_mm", fr.max_residual}};
+      }
       if (r.face_fit) {
         const auto& ff = *r.face_fit;
         nlohmann::json stages = nlohmann::json::array();
@@ -250,6 +304,7 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
           const anatomy::LandmarkThickness& t = r.landmark_thickness[i];
           lt[lm.name] = {{"thickness", t.thickness},
                          {"measured_corners", t.measured_corners},
+                         {"over_membrane", t.over_membrane},
                          {"position", {lm.position.x(), lm.position.y(), lm.position.z()}}};
         }
         j["landmark_thickness_mm"] = lt;

@@ -55,5 +55,24 @@ TEST(CliAnatomy, MissingVolumeIsBadInput) {
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out" / "metrics.json"));
 }
 
+TEST(CliAnatomy, FaceOutsideTheGenericTopologyIsBadInput) {
+  // --face takes the generic head's topology only (a fit folder or one of
+  // its meshes): a sphere is refused before any work, naming the file.
+  test::TempDir dir;
+  const auto volume = dir.path() / "head.nrrd";
+  io::write_volume(test::sphere_head(6.0), volume);
+  const auto sphere = dir.path() / "sphere.ply";
+  io::write_mesh(test::geodesic_sphere(80.0, 2), sphere);
+  const auto out = dir.path() / "out";
+  test::CliRun run = test::run_cli("anatomy " + volume.string() + " -o " + out.string() + " --face " + sphere.string());
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("sphere.ply is not in the generic head's topology"), std::string::npos) << run.output;
+  // A folder that is not a fit's output.
+  run = test::run_cli("anatomy " + volume.string() + " -o " + out.string() + " --face " + dir.path().string());
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("is neither a mesh nor a headforge fit folder"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(out / "metrics.json"));
+}
+
 }  // namespace
 }  // namespace headforge

@@ -129,6 +129,32 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     r.face_fit = fit_face_to_skin(r.skin, r.outer_skin.outer, *options.generic_head, fo);
     r.face = r.face_fit->face;
     if (flags.empty()) flags = r.face_fit->interpolate;
+    if (options.generic_topology_face) {
+      const TriMesh& g = *options.generic_topology_face;
+      if (g.num_vertices() != r.face.num_vertices() || g.num_faces() != r.face.num_faces() || g.F != r.face.F)
+        throw InvalidInput("the given face mesh (" + std::to_string(g.num_vertices()) + " vertices, " +
+                           std::to_string(g.num_faces()) + " triangles) is not in the generic head's topology at level " +
+                           std::to_string(r.face_fit->level) + " (" + std::to_string(r.face.num_vertices()) +
+                           " vertices, " + std::to_string(r.face.num_faces()) + " triangles)");
+      const auto& lms = r.face_fit->landmarks;
+      RowMatX3d moving(static_cast<Eigen::Index>(lms.size()), 3), fixed(static_cast<Eigen::Index>(lms.size()), 3);
+      for (size_t i = 0; i < lms.size(); ++i) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) p += lms[i].bary[k] * g.V.row(g.F(lms[i].face, k)).transpose();
+        moving.row(static_cast<Eigen::Index>(i)) = p.transpose();
+        fixed.row(static_cast<Eigen::Index>(i)) = lms[i].position.transpose();
+      }
+      align::RegistrationOptions ro;
+      ro.model = align::TransformModel::Similarity;
+      r.face_registration = align::register_landmarks(moving, fixed, ro);
+      TriMesh moved = g;
+      moved.N.resize(0, 3);
+      align::transform_mesh(moved, r.face_registration->transform);
+      r.face.V = moved.V;
+      r.face.N.resize(0, 3);
+      r.face_given = true;
+      place_landmarks(r);
+    }
   } else {
     timer.start("face mesh");
     std::array<int, 3> f{};
@@ -203,8 +229,23 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
       LandmarkThickness t;
       t.name = lm.name;
       t.thickness = value_at(r.face, r.thickness.thickness, lm);
-      for (int k = 0; k < 3; ++k)
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
         if (r.thickness.source[r.face.F(lm.face, k)] == ThicknessSource::Measured) ++t.measured_corners;
+        n += lm.bary[k] * r.thickness.normals.row(r.face.F(lm.face, k)).transpose();
+      }
+      // The range-map pixel under the landmark's inner end.
+      if (n.norm() > 0) {
+        const Eigen::Vector3d q = lm.position - t.thickness * n.normalized() - r.range_map.frame.origin;
+        const double h = q.dot(r.range_map.frame.up);
+        const int row = static_cast<int>(std::floor((r.range_map.top - h) / (r.range_map.top - r.range_map.bottom) *
+                                                    r.range_map.rows));
+        double angle = std::atan2(q.dot(r.range_map.frame.side()), q.dot(r.range_map.frame.front));
+        if (angle < 0) angle += 2.0 * M_PI;
+        const int column = static_cast<int>(std::lround(angle / (2.0 * M_PI) * r.range_map.columns)) % r.range_map.columns;
+        if (row >= 0 && row < r.range_map.rows)
+          t.over_membrane = r.masks.fill(row, column) || r.range_map.r(row, column) == 0.0;
+      }
       r.landmark_thickness.push_back(t);
     }
   return r;

@@ -9,9 +9,12 @@
 // (in the volume's coordinates); the generic head fitted to the CT skin
 // isosurface (ct_face_fit.h) when `generic_head` is set, with its eye,
 // nostril and lower-jaw regions flagged for interpolation and its named
-// landmarks carried to the face mesh; else the skin isosurface of the volume
-// block-averaged to `default_face_spacing` (one vertex per few millimetres).
-// The face mesh's distance to the skin isosurface (ISD, seed 002 §4.5) is
+// landmarks carried to the face mesh (or, with `generic_topology_face`, a
+// given face in the generic topology registered to the CT by the fitted
+// head's landmarks), then refined onto the outer skin (face_refine.h); else
+// the skin isosurface of the volume block-averaged to `default_face_spacing`
+// (one vertex per few millimetres). The face mesh's distance to the outer
+// skin (ISD, seed 002 §4.5, over the part of the skin it represents) is
 // measured in every case.
 #include <array>
 #include <cmath>
@@ -22,6 +25,7 @@
 #include <vector>
 
 #include "headforge/align/closest_point_deform.h"
+#include "headforge/align/registration.h"
 #include "headforge/align/surface_distance.h"
 #include "headforge/anatomy/ct_face_fit.h"
 #include "headforge/anatomy/face_refine.h"
@@ -70,6 +74,15 @@ struct CtAnatomyOptions {
   /// is given (null: the block-averaged skin isosurface below).
   const generic::GenericHead* generic_head = nullptr;
   CtFaceFitOptions face_fit;
+  /// A face mesh in the generic head's topology at level `face_fit.levels`
+  /// (the control mesh for 0), in its own coordinates: e.g. the generic head
+  /// fitted to a surface scan of the same subject (`headforge fit`). Needs
+  /// `generic_head`, which is fitted to the CT skin as usual; the named
+  /// landmarks of both (the same triangles and barycentrics on both meshes)
+  /// register the given face to the CT by a similarity transform
+  /// (align/registration.h), and it then takes the fitted face's place
+  /// (refinement, snap, thickness, prisms). Null: the fitted face is used.
+  const TriMesh* generic_topology_face = nullptr;
   /// After the fit, refine the face mesh onto the outer skin (face_refine.h:
   /// non-rigid ICP with a Laplacian stiffness, correspondences both ways).
   bool refine_face = true;
@@ -102,6 +115,10 @@ struct LandmarkThickness {
   /// Corners of the landmark's triangle whose value was measured by a ray
   /// (3: measured; 0: interpolated, e.g. in a flagged region).
   int measured_corners = 0;
+  /// The point at that depth along the landmark's inward normal lies on the
+  /// membrane of the exosurface (a filled range-map pixel: no skull there,
+  /// e.g. across the nasal aperture or an orbit), not on bone.
+  bool over_membrane = false;
 };
 
 struct CtAnatomyResult {
@@ -111,6 +128,8 @@ struct CtAnatomyResult {
   bool face_given = false;
   /// The generic head fitted to the skin, when it gave the face mesh.
   std::optional<CtFaceFitResult> face_fit;
+  /// The registration of generic_topology_face to the CT (when given).
+  std::optional<align::RegistrationResult> face_registration;
   /// The refinement onto the outer skin and the closest-point snap of the
   /// fitted face (when done).
   std::optional<FaceRefineResult> refine;
