@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "headforge/anatomy/ct_anatomy.h"
+#include "headforge/core/build_paths.h"
 #include "headforge/anatomy/marching_cubes.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/core/geometry.h"
@@ -124,7 +125,7 @@ std::vector<Case> load_cases() {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skipping skull256: %s\n", e.what());
   }
-  const std::filesystem::path ct = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared/data/ct/head_ct.nrrd";
+  const std::filesystem::path ct = headforge::core::shared_data_dir() / "ct" / "head_ct.nrrd";
   if (std::filesystem::exists(ct)) {
     Volume v = read_volume(ct);
     out.push_back({"ct_skin", v, 550.0});
@@ -284,7 +285,7 @@ void register_all() {
 }
 
 void register_pipeline() {
-  const std::filesystem::path ct = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared/data/ct/head_ct.nrrd";
+  const std::filesystem::path ct = headforge::core::shared_data_dir() / "ct" / "head_ct.nrrd";
   if (!std::filesystem::exists(ct)) return;
   benchmark::RegisterBenchmark("ct_anatomy_pipeline/face_fit",
                                  [ct](benchmark::State& st) {

@@ -17,6 +17,7 @@
 // ProcessingError when a stage breaks down.
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +50,23 @@ struct FitModel {
   std::vector<ModelLandmark> landmarks;
 };
 
+struct FitModel;
+
+/// Landmarks found on a scan by a landmark source (see
+/// FitOptions::landmark_source): named positions in scan coordinates and
+/// their weights (empty: all 1; 0 leaves a landmark out).
+struct FoundLandmarks {
+  std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  std::vector<double> weights;
+  std::vector<std::string> warnings;
+};
+
+/// Finds landmarks on the scan, given the generic → scan map of stage 1
+/// (x_scan = T · [x_generic; 1]) and the model (fit/face_landmarks.h
+/// adapts the facial landmark detector).
+using LandmarkSource =
+    std::function<FoundLandmarks(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan, const FitModel& model)>;
+
 struct FitOptions {
   /// Stage options; the fit fills in the model's planes, boxes, binding
   /// edges, constrained vertices and the stage-1 transform.
@@ -63,11 +81,25 @@ struct FitOptions {
   /// the affine ICP), and global fitting pulls each matched landmark to its
   /// target with weight `global.landmark_weight`.
   std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  /// Relative weight of each landmark (empty: all 1; else one per
+  /// landmark, ≥ 0, 0 ignores it): scales its pull in the affine ICP and in
+  /// global fitting, e.g. by the confidence of a detected landmark.
+  std::vector<double> landmark_weights;
+  /// Used when no landmarks are given: after the silhouettes and the
+  /// affine ICP it finds landmarks on the scan, which then act as given
+  /// ones (the affine ICP runs again with them; global fitting pulls them)
+  /// with their weights times `found_landmark_weight`. Empty: none.
+  LandmarkSource landmark_source;
+  double found_landmark_weight = 1.0;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.
   int affine_icp_iterations = 20;
   double affine_icp_point_share = 0.1;
+  /// With landmarks: their share of the affine ICP's total weight (the
+  /// points have the rest), so the map keeps the features where the
+  /// landmarks put them instead of sliding the face along the surface.
+  double affine_icp_landmark_share = 0.5;
   /// A scan whose silhouettes still differ from the generic head's by more
   /// than this (XOR score of stage 1) is refused as not a head
   /// (InvalidInput) before the later stages run; 0 disables the test.
@@ -95,6 +127,10 @@ struct FitOptions {
   RowMatX3i scan_faces;
   /// Points used for the stage table.
   int metric_points = 100000;
+  /// Isolated points of the stage table (see FitResult::isolated_points):
+  /// the rule of stage 1's splats (8 neighbours, 12 × the median spacing).
+  int isolation_neighbours = 8;
+  double isolation_factor = 12.0;
   Reporter* reporter = nullptr;
 };
 
@@ -103,6 +139,9 @@ struct StageMetrics {
   std::string name;  ///< initial_alignment, local_fitting, global_fitting, subdivision
   double mean = 0.0, max = 0.0;                  ///< scan units
   double mean_percent = 0.0, max_percent = 0.0;  ///< of the scan's diagonal
+  /// The maximum over the points that are not isolated (FitResult::isolated_points
+  /// says which rule), scan units and percent of the diagonal.
+  double inlier_max = 0.0, inlier_max_percent = 0.0;
   double seconds = 0.0;
 };
 
@@ -115,9 +154,22 @@ struct FitResult {
   std::vector<StageMetrics> stages;
   /// Fitted landmark positions (scan coordinates), in the model's order.
   std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
+  /// Relative weight of each landmark (empty: all 1; else one per
+  /// landmark, ≥ 0, 0 ignores it): scales its pull in the affine ICP and in
+  /// global fitting, e.g. by the confidence of a detected landmark.
+  std::vector<double> landmark_weights;
   double diagonal = 0.0;
   int points = 0;          ///< scan points given
   int metric_points = 0;   ///< points the table is measured on
+  /// Of those, the isolated points (outliers by the data alone, whatever
+  /// the fit): the mean distance to their `isolation_neighbours` nearest
+  /// scan points exceeds `isolation_factor` × the median of that spacing.
+  /// The table's inlier maximum leaves them out; mean and max include them.
+  int isolated_points = 0;
+  /// Landmarks the landmark source found and the fit used, and the time it
+  /// took (part of the initial alignment's time).
+  int found_landmarks = 0;
+  double landmark_seconds = 0.0;
   double seconds = 0.0;
   std::vector<std::string> warnings;
 };
