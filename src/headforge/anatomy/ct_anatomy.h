@@ -9,9 +9,12 @@
 // (in the volume's coordinates); the generic head fitted to the CT skin
 // isosurface (ct_face_fit.h) when `generic_head` is set, with its eye,
 // nostril and lower-jaw regions flagged for interpolation and its named
-// landmarks carried to the face mesh; else the skin isosurface of the volume
-// block-averaged to `default_face_spacing` (one vertex per few millimetres).
-// The face mesh's distance to the skin isosurface (ISD, seed 002 §4.5) is
+// landmarks carried to the face mesh (or, with `generic_topology_face`, a
+// given face in the generic topology registered to the CT by the fitted
+// head's landmarks), then refined onto the outer skin (face_refine.h); else
+// the skin isosurface of the volume block-averaged to `default_face_spacing`
+// (one vertex per few millimetres). The face mesh's distance to the outer
+// skin (ISD, seed 002 §4.5, over the part of the skin it represents) is
 // measured in every case.
 #include <array>
 #include <cmath>
@@ -22,8 +25,10 @@
 #include <vector>
 
 #include "headforge/align/closest_point_deform.h"
+#include "headforge/align/registration.h"
 #include "headforge/align/surface_distance.h"
 #include "headforge/anatomy/ct_face_fit.h"
+#include "headforge/anatomy/face_refine.h"
 #include "headforge/anatomy/head_mask.h"
 #include "headforge/anatomy/iso_values.h"
 #include "headforge/anatomy/range_map.h"
@@ -69,7 +74,20 @@ struct CtAnatomyOptions {
   /// is given (null: the block-averaged skin isosurface below).
   const generic::GenericHead* generic_head = nullptr;
   CtFaceFitOptions face_fit;
-  /// After the fit, move the face mesh's vertices onto the skin surface by
+  /// A face mesh in the generic head's topology at level `face_fit.levels`
+  /// (the control mesh for 0), in its own coordinates: e.g. the generic head
+  /// fitted to a surface scan of the same subject (`headforge fit`). Needs
+  /// `generic_head`, which is fitted to the CT skin as usual; the named
+  /// landmarks of both (the same triangles and barycentrics on both meshes)
+  /// register the given face to the CT by a similarity transform
+  /// (align/registration.h), and it then takes the fitted face's place
+  /// (refinement, snap, thickness, prisms). Null: the fitted face is used.
+  const TriMesh* generic_topology_face = nullptr;
+  /// After the fit, refine the face mesh onto the outer skin (face_refine.h:
+  /// non-rigid ICP with a Laplacian stiffness, correspondences both ways).
+  bool refine_face = true;
+  FaceRefineOptions refine;
+  /// After the refinement, move the face mesh's vertices onto the skin surface by
   /// the closest-point deformation of seed 002 §4.4 (align/closest_point_deform.h),
   /// within `snap.max_distance` and where the skin faces the same way.
   bool snap_face_to_skin = true;
@@ -97,6 +115,10 @@ struct LandmarkThickness {
   /// Corners of the landmark's triangle whose value was measured by a ray
   /// (3: measured; 0: interpolated, e.g. in a flagged region).
   int measured_corners = 0;
+  /// The point at that depth along the landmark's inward normal lies on the
+  /// membrane of the exosurface (a filled range-map pixel: no skull there,
+  /// e.g. across the nasal aperture or an orbit), not on bone.
+  bool over_membrane = false;
 };
 
 struct CtAnatomyResult {
@@ -106,22 +128,25 @@ struct CtAnatomyResult {
   bool face_given = false;
   /// The generic head fitted to the skin, when it gave the face mesh.
   std::optional<CtFaceFitResult> face_fit;
-  /// The closest-point snap of the fitted face (when done), and the face
-  /// mesh's ISD over the outer skin before it.
+  /// The registration of generic_topology_face to the CT (when given).
+  std::optional<align::RegistrationResult> face_registration;
+  /// The refinement onto the outer skin and the closest-point snap of the
+  /// fitted face (when done).
+  std::optional<FaceRefineResult> refine;
   std::optional<align::ClosestPointDeformResult> snap;
-  double outer_isd_before_snap = 0.0, face_to_skin_mean_before_snap = 0.0;
-  /// Unfolding of the snapped face mesh (soft_tissue.h).
+  /// Unfolding of the refined face mesh (soft_tissue.h).
   UnfoldResult unfold;
-  /// Face mesh against the skin isosurface (ISD and both directions).
-  align::SurfaceDistanceResult face_to_skin;
   /// The outer skin (head_mask.h): skin vertices of the head's outside
-  /// surface, without cavity walls and support.
+  /// surface, without cavity walls and support, and its surface.
   OuterSkinResult outer_skin;
-  /// ISD over the outer skin: the face mesh's vertices to the skin surface
-  /// and the outer skin vertices whose closest face-mesh point is not on the
-  /// face mesh's boundary (the neck cut) to the face mesh, (d1 + d2)/(n1 + n2).
-  double outer_isd = 0.0, outer_skin_to_face_mean = 0.0;
-  int outer_skin_compared = 0;
+  OuterSkinSurface outer_surface;
+  /// Face mesh against the outer skin over the region it represents
+  /// (face_refine.h: ISD, both directions, per region), as the fit left it
+  /// (fitted face only) and in the end.
+  std::optional<FaceSkinDistance> face_to_skin_fitted;
+  FaceSkinDistance face_to_skin;
+  /// Regions of the generic head on the face mesh (fitted face only).
+  FaceRegions face_regions;
   /// Thickness at the face fit's named landmarks (as measured and
   /// interpolated, before prism repair), in
   /// the order of face_fit->landmarks.
