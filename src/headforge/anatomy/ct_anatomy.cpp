@@ -46,43 +46,12 @@ TriMesh isosurface(const Volume& volume, double iso, int smoothing, int threads,
   return std::move(r.mesh);
 }
 
-// ISD of the face mesh and the skin, and the same over the outer skin (see
-// CtAnatomyResult::outer_isd).
-void measure_face_to_skin(CtAnatomyResult& r, const MeshIndex& skin_index, int threads) {
-  const MeshIndex face_index(r.face);
-  auto& fs = r.face_to_skin;
-  fs.a_to_b = align::directed_distance(r.face.V, skin_index, false, threads);
-  const Topology topo = build_topology(r.face);
-  const ClosestPoints c = face_index.closest_points(r.skin.V, std::numeric_limits<double>::infinity(), threads);
-  double sum = 0, outer_sum = 0, sq = 0, max = 0;
-  int outer_count = 0;
-  for (int v = 0; v < r.skin.num_vertices(); ++v) {
-    const double d = c.distance[v];
-    sum += d;
-    sq += d * d;
-    max = std::max(max, d);
-    if (!r.outer_skin.outer.empty() && !r.outer_skin.outer[static_cast<size_t>(v)]) continue;
-    // On the boundary when every corner with weight lies on the boundary.
-    bool on_boundary = true;
-    for (int k = 0; k < 3; ++k)
-      if (c.bary(v, k) > 1e-9 && !topo.vertex_is_boundary[r.face.F(c.face[v], k)]) on_boundary = false;
-    if (on_boundary) continue;
-    outer_sum += d;
-    ++outer_count;
+void place_landmarks(CtAnatomyResult& r) {
+  if (!r.face_fit) return;
+  for (FaceLandmark& lm : r.face_fit->landmarks) {
+    lm.position.setZero();
+    for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
   }
-  const int ns = r.skin.num_vertices();
-  fs.b_to_a.count = ns;
-  fs.b_to_a.sum = sum;
-  fs.b_to_a.mean = sum / ns;
-  fs.b_to_a.rms = std::sqrt(sq / ns);
-  fs.b_to_a.max = max;
-  const auto& a = fs.a_to_b;
-  fs.isd = (a.sum + sum) / (a.count + ns);
-  fs.rms = std::sqrt((a.rms * a.rms * a.count + sq) / (a.count + ns));
-  fs.hausdorff = std::max(a.max, max);
-  r.outer_skin_compared = outer_count;
-  r.outer_skin_to_face_mean = outer_count ? outer_sum / outer_count : 0.0;
-  r.outer_isd = (a.sum + outer_sum) / (a.count + outer_count);
 }
 
 }  // namespace
@@ -144,6 +113,7 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     OuterSkinOptions oo = options.outer_skin;
     oo.threshold = 0.5 * (r.skin_iso + std::min(std::max(r.skin_iso, soft), r.bone_iso));
     r.outer_skin = outer_skin(volume, r.skin, oo);
+    r.outer_surface = outer_skin_surface(r.skin, r.outer_skin.outer);
   }
   timer.stop();
 
@@ -159,6 +129,32 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     r.face_fit = fit_face_to_skin(r.skin, r.outer_skin.outer, *options.generic_head, fo);
     r.face = r.face_fit->face;
     if (flags.empty()) flags = r.face_fit->interpolate;
+    if (options.generic_topology_face) {
+      const TriMesh& g = *options.generic_topology_face;
+      if (g.num_vertices() != r.face.num_vertices() || g.num_faces() != r.face.num_faces() || g.F != r.face.F)
+        throw InvalidInput("the given face mesh (" + std::to_string(g.num_vertices()) + " vertices, " +
+                           std::to_string(g.num_faces()) + " triangles) is not in the generic head's topology at level " +
+                           std::to_string(r.face_fit->level) + " (" + std::to_string(r.face.num_vertices()) +
+                           " vertices, " + std::to_string(r.face.num_faces()) + " triangles)");
+      const auto& lms = r.face_fit->landmarks;
+      RowMatX3d moving(static_cast<Eigen::Index>(lms.size()), 3), fixed(static_cast<Eigen::Index>(lms.size()), 3);
+      for (size_t i = 0; i < lms.size(); ++i) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) p += lms[i].bary[k] * g.V.row(g.F(lms[i].face, k)).transpose();
+        moving.row(static_cast<Eigen::Index>(i)) = p.transpose();
+        fixed.row(static_cast<Eigen::Index>(i)) = lms[i].position.transpose();
+      }
+      align::RegistrationOptions ro;
+      ro.model = align::TransformModel::Similarity;
+      r.face_registration = align::register_landmarks(moving, fixed, ro);
+      TriMesh moved = g;
+      moved.N.resize(0, 3);
+      align::transform_mesh(moved, r.face_registration->transform);
+      r.face.V = moved.V;
+      r.face.N.resize(0, 3);
+      r.face_given = true;
+      place_landmarks(r);
+    }
   } else {
     timer.start("face mesh");
     std::array<int, 3> f{};
@@ -168,41 +164,39 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
   }
   timer.stop();
 
-  timer.start("face to skin distance");
-  {
-    const MeshIndex skin_index(r.skin);
-    if (r.face_fit && options.snap_face_to_skin) {
-      measure_face_to_skin(r, skin_index, options.threads);
-      r.outer_isd_before_snap = r.outer_isd;
-      r.face_to_skin_mean_before_snap = r.face_to_skin.a_to_b.mean;
+  if (r.face_fit) {
+    timer.start("fitted face to skin distance");
+    r.face_regions = r.face_fit->regions;
+    r.face_to_skin_fitted = face_skin_distance(r.face, r.outer_surface, r.face_regions, options.threads);
+    timer.stop();
+  }
+  if (r.face_fit && options.refine_face) {
+    timer.start("face refinement");
+    FaceRefineOptions ro = options.refine;
+    if (ro.threads == 0) ro.threads = options.threads;
+    r.refine = refine_face_to_skin(r.face, r.outer_surface, ro);
+    r.face.V = r.refine->V;
+    r.face.N.resize(0, 3);
+    timer.stop();
+  }
+  if (r.face_fit) {
+    timer.start("snap and unfold");
+    if (options.snap_face_to_skin) {
       align::ClosestPointDeformOptions so = options.snap;
       if (so.threads == 0) so.threads = options.threads;
-      timer.stop();
-      timer.start("snap and unfold");
-      r.snap = align::closest_point_deform(r.face, skin_index, so);
+      r.snap = align::closest_point_deform(r.face, *r.outer_surface.index, so);
       r.face.V = r.snap->V;
       r.face.N.resize(0, 3);
-      for (FaceLandmark& lm : r.face_fit->landmarks) {
-        lm.position.setZero();
-        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
-      }
     }
-    if (r.face_fit) {
-      // The fitted mesh folds where details or the snap put neighbouring
-      // vertices on the same sheet from both sides of a crease; wedges over
-      // a folded fan cannot all be valid.
-      r.unfold = unfold_surface(r.face);
-      for (FaceLandmark& lm : r.face_fit->landmarks) {
-        lm.position.setZero();
-        for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * r.face.V.row(r.face.F(lm.face, k)).transpose();
-      }
-    }
-    if (r.face_fit && options.snap_face_to_skin) {
-      timer.stop();
-      timer.start("face to skin distance");
-    }
-    measure_face_to_skin(r, skin_index, options.threads);
+    // The fitted mesh folds where details or the snap put neighbouring
+    // vertices on the same sheet from both sides of a crease; wedges over
+    // a folded fan cannot all be valid.
+    r.unfold = unfold_surface(r.face);
+    place_landmarks(r);
+    timer.stop();
   }
+  timer.start("face to skin distance");
+  r.face_to_skin = face_skin_distance(r.face, r.outer_surface, r.face_regions, options.threads);
   timer.stop();
 
   timer.start("skin thickness");
@@ -235,8 +229,23 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
       LandmarkThickness t;
       t.name = lm.name;
       t.thickness = value_at(r.face, r.thickness.thickness, lm);
-      for (int k = 0; k < 3; ++k)
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
         if (r.thickness.source[r.face.F(lm.face, k)] == ThicknessSource::Measured) ++t.measured_corners;
+        n += lm.bary[k] * r.thickness.normals.row(r.face.F(lm.face, k)).transpose();
+      }
+      // The range-map pixel under the landmark's inner end.
+      if (n.norm() > 0) {
+        const Eigen::Vector3d q = lm.position - t.thickness * n.normalized() - r.range_map.frame.origin;
+        const double h = q.dot(r.range_map.frame.up);
+        const int row = static_cast<int>(std::floor((r.range_map.top - h) / (r.range_map.top - r.range_map.bottom) *
+                                                    r.range_map.rows));
+        double angle = std::atan2(q.dot(r.range_map.frame.side()), q.dot(r.range_map.frame.front));
+        if (angle < 0) angle += 2.0 * M_PI;
+        const int column = static_cast<int>(std::lround(angle / (2.0 * M_PI) * r.range_map.columns)) % r.range_map.columns;
+        if (row >= 0 && row < r.range_map.rows)
+          t.over_membrane = r.masks.fill(row, column) || r.range_map.r(row, column) == 0.0;
+      }
       r.landmark_thickness.push_back(t);
     }
   return r;
