@@ -127,6 +127,8 @@ int main(int argc, char** argv) {
     std::cout << "| head | stage 1 s | detect s (render / face / predict) | face found | valid | all 68 | jaw | brows | "
                  "nose | eyes | mouth | stage-1 generic landmarks, all 68 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     int invalid_total = 0;
+    std::vector<Eigen::Vector3d> bias(detect::kLandmarkGroupCount, Eigen::Vector3d::Zero());
+    std::vector<int> bias_n(detect::kLandmarkGroupCount, 0);
     for (int h = 0; h < heads; ++h) {
       generic::RandomIctHeadOptions ro;
       ro.seed = first_seed + static_cast<unsigned>(h);
@@ -158,6 +160,10 @@ int main(int argc, char** argv) {
         double e = -1;
         if (l.valid) {
           e = (l.position - truth).norm();
+          // Signed error in the picture's frame: right, up, toward the camera.
+          const Eigen::Vector3d d = l.position - truth;
+          bias[static_cast<size_t>(g)] += Eigen::Vector3d(d.dot(r.camera.right), d.dot(r.camera.up), -d.dot(r.camera.view));
+          ++bias_n[static_cast<size_t>(g)];
           ge[static_cast<size_t>(g)].push_back(e);
           ae.push_back(e);
           group_err[static_cast<size_t>(g)].push_back(e);
@@ -191,7 +197,13 @@ int main(int argc, char** argv) {
       std::cout << "| " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << " | "
                 << cell(stats(group_err[static_cast<size_t>(g)])) << " | " << cell(stats(group_base[static_cast<size_t>(g)]))
                 << " |\n";
-    std::cout << "| all 68 | " << cell(stats(all_err)) << " | " << cell(stats(all_base)) << " |\n";
+    std::cout << "\nMean signed error per group in the picture's frame (right / up / toward the camera, mm):\n";
+    for (int g = 0; g < detect::kLandmarkGroupCount; ++g) {
+      const Eigen::Vector3d b = bias[static_cast<size_t>(g)] / std::max(1, bias_n[static_cast<size_t>(g)]);
+      std::cout << "  " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << ": " << fmt(b.x())
+                << " / " << fmt(b.y()) << " / " << fmt(b.z()) << "\n";
+    }
+    std::cout << "\n| all 68 | " << cell(stats(all_err)) << " | " << cell(stats(all_base)) << " |\n";
     std::cout << "| 51 without the jaw | " << cell(stats(face_err)) << " | |\n";
     std::cout << "\ninvalid (no surface): " << invalid_total << "\nper landmark mean (mm):";
     for (int i = 0; i < detect::kFaceLandmarkCount; ++i)
