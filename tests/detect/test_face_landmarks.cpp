@@ -127,10 +127,12 @@ TEST(FaceLandmarks, IctNeutralTypicalScan) {
     const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(i)];
     ASSERT_TRUE(l.valid) << l.name;
     const double e = (l.position - ict.skin.V.row(ict.landmarks68[static_cast<size_t>(i)]).transpose()).norm();
-    // Measured on this scan: 0.6–3.9 mm (bench/detect_quality on random
-    // heads: eye corners up to 6.5 mm); 7 mm is a third of an eye's width,
-    // far below what a misplaced feature gives (the stage-1 generic
-    // landmarks are 4–10 mm off, a wrong view 20+ mm).
+    // Measured without the offset correction on this scan: 0.6–3.9 mm;
+    // bench/detect_quality on four random heads with it: eye corners 3.0–4.0,
+    // nose tip 1.1, mouth corners 0.9–1.1 mm mean (per-head maxima of the
+    // eye group 5.9). 7 mm is a third of an eye's width, far below what a
+    // misplaced feature gives (the stage-1 generic landmarks are 4–15 mm
+    // off, a wrong view 20+ mm).
     EXPECT_LT(e, 7.0) << l.name;
   }
   // The jaw group carries no weight by default; the rest does.

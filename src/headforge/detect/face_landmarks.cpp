@@ -75,6 +75,10 @@ void check_options(const FaceLandmarkOptions& o) {
   if (!(o.splat_spacings > 0.0) || !(o.depth_tolerance_mm > 0.0) || !(o.backproject_radius_px > 0.0) ||
       !(o.shading_blur_px >= 0.0))
     throw InvalidInput("face landmarks: splat_spacings, depth_tolerance_mm and backproject_radius_px must be positive");
+  if (!o.offsets.empty() && o.offsets.size() != static_cast<size_t>(kFaceLandmarkCount))
+    throw InvalidInput("face landmarks: offsets must be empty or 68");
+  for (const Eigen::Vector3d& v : o.offsets)
+    if (!v.allFinite()) throw InvalidInput("face landmarks: offsets must be finite");
   for (double w : o.group_weights)
     if (!(w >= 0.0) || !std::isfinite(w)) throw InvalidInput("face landmarks: group weights must be finite and >= 0");
   if (!o.generic_up.allFinite() || !o.generic_forward.allFinite() || o.generic_up.norm() == 0.0 ||
@@ -184,6 +188,15 @@ RowMatX3d multipie68_positions(const TriMesh& control, const generic::Annotation
     if (!l) throw InvalidInput("the generic head has no landmark " + names[static_cast<size_t>(i)]);
     out.row(i) = generic::surface_position(control, l->point).transpose();
   }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> default_landmark_offsets() {
+  static const double table[kFaceLandmarkCount][3] = {
+#include "headforge/detect/landmark_offsets.inc"
+  };
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& t : table) out.emplace_back(t[0], t[1], t[2]);
   return out;
 }
 
@@ -490,6 +503,11 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     if (!depths.empty()) {
       std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
       l.position = cam.unproject(l.pixel.x(), l.pixel.y(), depths[depths.size() / 2]);
+      if (!o.offsets.empty()) {
+        // The measured error is removed: position − offset.
+        const Eigen::Vector3d& off = o.offsets[static_cast<size_t>(i)];
+        l.position -= scale * (off.x() * cam.right + off.y() * cam.up - off.z() * cam.view);
+      }
       l.valid = true;
       l.weight = o.group_weights[static_cast<size_t>(l.group)];
       ++result.valid_count;

@@ -31,6 +31,10 @@
 //     `depth_tolerance` of the depth buffer) give the depth (their median);
 //     the landmark is the point of the ray at that depth. A point with no
 //     front scan point near it (a hole) gets no landmark (valid = false).
+//  5. Correct. Each point's mean signed error measured on other simulated
+//     heads (`offsets`, in the picture's frame) is subtracted: dlib's
+//     training data define the brows and eyes a few millimetres away from
+//     the generic head's landmarks.
 //
 // The jaw points (0–16) lie on the face's outline in a frontal picture, not
 // on fixed skin points: they are the least reliable (docs/detect.md has the
@@ -86,6 +90,11 @@ inline constexpr const char* kDebianModelPath = "/usr/share/dlib/shape_predictor
 /// $HEADFORGE_DLIB_LANDMARK_MODEL when set and not empty, else the Debian path.
 std::string default_model_path();
 
+/// The mean signed error of each point (right, up, toward the camera, mm)
+/// measured by `detect_quality --calibrate` on typical scans of eight random
+/// ICT heads (seeds 201–208, none of the evaluation heads).
+std::vector<Eigen::Vector3d> default_landmark_offsets();
+
 struct FaceLandmarkOptions {
   /// The dlib shape predictor file (empty: default_model_path()).
   std::string model_path;
@@ -120,9 +129,16 @@ struct FaceLandmarkOptions {
   bool use_colors = true;
   /// Weight of each group for fitting (0: do not use), in the order of
   /// LandmarkGroup. Defaults from the errors measured on typical scans of
-  /// random ICT heads (docs/detect.md): the jaw outline is off by several
-  /// millimetres and left out.
+  /// random ICT heads (docs/detect.md): the jaw outline is 4.4 mm off on
+  /// average (up to 11 mm) and left out; nose and mouth 1.1–1.2 mm, brows
+  /// and eyes about 3 mm.
   std::array<double, kLandmarkGroupCount> group_weights = {0.0, 1.0, 1.0, 1.0, 1.0};
+  /// Per-point offset added to each detected landmark, in the picture's
+  /// frame (right, up, toward the camera) in generic-model units scaled by
+  /// the pose: where the predictor's training data put a point and where
+  /// the generic head's landmark lies differ systematically (docs/detect.md).
+  /// Empty: no correction; default: default_landmark_offsets().
+  std::vector<Eigen::Vector3d> offsets = default_landmark_offsets();
   /// The generic model's up and facing directions (headforge's frame).
   Eigen::Vector3d generic_up = Eigen::Vector3d::UnitY();
   Eigen::Vector3d generic_forward = Eigen::Vector3d::UnitZ();
