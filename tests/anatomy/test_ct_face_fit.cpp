@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include "headforge/core/errors.h"
 #include "headforge/core/topology.h"
 #include "headforge/subdiv/hierarchy.h"
@@ -54,6 +56,38 @@ TEST(ValueAt, InterpolatesByBarycentrics) {
   EXPECT_DOUBLE_EQ(value_at(m, t, lm), expected);
   lm.face = 7;
   EXPECT_THROW(value_at(m, t, lm), InvalidInput);
+}
+
+TEST(RegisterToFittedFace, RecoversASimilarityThroughTheLandmarks) {
+  // The fitted face: an ellipsoid in the generic topology's stead (any mesh
+  // works: the pairs come from triangles and barycentrics shared by both).
+  CtFaceFitResult fit;
+  fit.face = test::geodesic_sphere(80.0, 2);
+  for (int v = 0; v < fit.face.num_vertices(); ++v) fit.face.V.row(v) = fit.face.V.row(v).cwiseProduct(Eigen::RowVector3d(0.8, 1.0, 1.2));
+  for (int i = 0; i < 12; ++i) {
+    FaceLandmark lm;
+    lm.name = "l" + std::to_string(i);
+    lm.face = (i * 37) % fit.face.num_faces();
+    lm.bary = Eigen::Vector3d(0.2, 0.3, 0.5);
+    for (int k = 0; k < 3; ++k) lm.position += lm.bary[k] * fit.face.V.row(fit.face.F(lm.face, k)).transpose();
+    fit.landmarks.push_back(lm);
+  }
+  fit.landmarks.push_back(fit.landmarks[3]);  // a landmark on the same point twice counts once
+  fit.landmarks.back().name = "again";
+  // The given face: the same mesh moved by a similarity (scale 1.25, 30°
+  // about a tilted axis, a shift).
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.5236, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  TriMesh given = fit.face;
+  for (int v = 0; v < given.num_vertices(); ++v)
+    given.V.row(v) = (1.25 * R * fit.face.V.row(v).transpose() + Eigen::Vector3d(40, -7, 12)).transpose();
+  const align::RegistrationResult reg = register_to_fitted_face(given, fit);
+  EXPECT_EQ(reg.residuals.size(), 12);
+  // Exact data: the transform is recovered to rounding (1e-9 of the 200 mm size).
+  EXPECT_NEAR(reg.scale, 0.8, 1e-9);
+  const RowMatX3d back = align::transform_points(reg.transform, given.V);
+  EXPECT_LT((back - fit.face.V).cwiseAbs().maxCoeff(), 1e-7);
+  TriMesh other = test::geodesic_sphere(80.0, 1);
+  EXPECT_THROW(register_to_fitted_face(other, fit), InvalidInput);
 }
 
 }  // namespace

@@ -131,22 +131,7 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     if (flags.empty()) flags = r.face_fit->interpolate;
     if (options.generic_topology_face) {
       const TriMesh& g = *options.generic_topology_face;
-      if (g.num_vertices() != r.face.num_vertices() || g.num_faces() != r.face.num_faces() || g.F != r.face.F)
-        throw InvalidInput("the given face mesh (" + std::to_string(g.num_vertices()) + " vertices, " +
-                           std::to_string(g.num_faces()) + " triangles) is not in the generic head's topology at level " +
-                           std::to_string(r.face_fit->level) + " (" + std::to_string(r.face.num_vertices()) +
-                           " vertices, " + std::to_string(r.face.num_faces()) + " triangles)");
-      const auto& lms = r.face_fit->landmarks;
-      RowMatX3d moving(static_cast<Eigen::Index>(lms.size()), 3), fixed(static_cast<Eigen::Index>(lms.size()), 3);
-      for (size_t i = 0; i < lms.size(); ++i) {
-        Eigen::Vector3d p = Eigen::Vector3d::Zero();
-        for (int k = 0; k < 3; ++k) p += lms[i].bary[k] * g.V.row(g.F(lms[i].face, k)).transpose();
-        moving.row(static_cast<Eigen::Index>(i)) = p.transpose();
-        fixed.row(static_cast<Eigen::Index>(i)) = lms[i].position.transpose();
-      }
-      align::RegistrationOptions ro;
-      ro.model = align::TransformModel::Similarity;
-      r.face_registration = align::register_landmarks(moving, fixed, ro);
+      r.face_registration = register_to_fitted_face(g, *r.face_fit);
       TriMesh moved = g;
       moved.N.resize(0, 3);
       align::transform_mesh(moved, r.face_registration->transform);

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/core/topology.h"
 #include "headforge/subdiv/hierarchy.h"
@@ -44,6 +45,37 @@ double value_at(const TriMesh& mesh, const Eigen::VectorXd& values, const FaceLa
   double s = 0;
   for (int k = 0; k < 3; ++k) s += landmark.bary[k] * values[mesh.F(landmark.face, k)];
   return s;
+}
+
+align::RegistrationResult register_to_fitted_face(const TriMesh& g, const CtFaceFitResult& fit) {
+  if (g.num_vertices() != fit.face.num_vertices() || g.num_faces() != fit.face.num_faces() || g.F != fit.face.F)
+    throw InvalidInput("the given face mesh (" + std::to_string(g.num_vertices()) + " vertices, " +
+                       std::to_string(g.num_faces()) + " triangles) is not in the generic head's topology at level " +
+                       std::to_string(fit.level) + " (" + std::to_string(fit.face.num_vertices()) +
+                       " vertices, " + std::to_string(fit.face.num_faces()) + " triangles)");
+  // Landmarks that project to the same face-mesh point (e.g. inner and
+  // outer lip points on closed lips) count once.
+  const auto& lms = fit.landmarks;
+  std::vector<Eigen::Vector3d> mv, fx;
+  const double tol = 1e-6 * std::max(1.0, bounding_box(g.V).diagonal());
+  for (const FaceLandmark& lm : lms) {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) p += lm.bary[k] * g.V.row(g.F(lm.face, k)).transpose();
+    bool duplicate = false;
+    for (size_t j = 0; j < mv.size() && !duplicate; ++j)
+      duplicate = (mv[j] - p).norm() < tol || (fx[j] - lm.position).norm() < tol;
+    if (duplicate) continue;
+    mv.push_back(p);
+    fx.push_back(lm.position);
+  }
+  RowMatX3d moving(static_cast<Eigen::Index>(mv.size()), 3), fixed(static_cast<Eigen::Index>(mv.size()), 3);
+  for (size_t i = 0; i < mv.size(); ++i) {
+    moving.row(static_cast<Eigen::Index>(i)) = mv[i].transpose();
+    fixed.row(static_cast<Eigen::Index>(i)) = fx[i].transpose();
+  }
+  align::RegistrationOptions ro;
+  ro.model = align::TransformModel::Similarity;
+  return align::register_landmarks(moving, fixed, ro);
 }
 
 CtFaceFitResult fit_face_to_skin(const TriMesh& skin, const std::vector<std::uint8_t>& use,

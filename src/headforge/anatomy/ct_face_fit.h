@@ -27,6 +27,7 @@
 #include <utility>
 #include <vector>
 
+#include "headforge/align/registration.h"
 #include "headforge/core/mesh.h"
 #include "headforge/core/progress.h"
 #include "headforge/fit/fit_scan.h"
@@ -89,6 +90,14 @@ CtFaceFitResult fit_face_to_skin(const TriMesh& skin, const std::vector<std::uin
 /// flags on the finest mesh.
 std::vector<std::uint8_t> refine_vertex_flags(const std::vector<TriMesh>& meshes,
                                               const std::vector<std::uint8_t>& coarse_flags);
+
+/// The similarity transform (align/registration.h) that brings `given`, a
+/// mesh in the topology of the fitted face `fit.face`, onto it through the
+/// fitted head's named landmarks: the same triangle and barycentrics on both
+/// meshes give the pairs; landmarks that coincide on either mesh count once.
+/// Throws InvalidInput (message starting "the given face mesh") when the
+/// topology differs, DegenerateLandmarks as register_landmarks.
+align::RegistrationResult register_to_fitted_face(const TriMesh& given, const CtFaceFitResult& fit);
 
 /// Barycentric interpolation of a per-vertex value at a landmark.
 double value_at(const TriMesh& mesh, const Eigen::VectorXd& values, const FaceLandmark& landmark);
