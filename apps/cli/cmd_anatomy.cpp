@@ -29,7 +29,7 @@ namespace {
 struct AnatomyArgs {
   std::string volume, output, face, generic, fillmask, discardmask;
   bool isosurface_face = false, no_snap = false, no_refine = false;
-  int refine_rounds = 8;
+  int refine_rounds = 16;
   int face_levels = 2;
   double skin_iso = std::nan(""), bone_iso = std::nan("");
   int rows = 128, columns = 256;

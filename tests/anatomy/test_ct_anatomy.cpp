@@ -77,12 +77,13 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   // 17% or more).
   EXPECT_LT(r.face_fit->fit.initial.xor_score, 0.10);
   // The face mesh against the outer skin over the part it represents
-  // (face_refine.h). Measured: ISD 4.0 mm as fitted, 1.2–1.3 mm after the
-  // refinement (face → skin 0.11 mm, skin → face 1.4–1.5 mm, mostly the
-  // metal-streak spikes at the mouth and the nostrils). 1.6 mm catches a
-  // refinement that stops pulling the face onto the skin (the nose, the chin).
+  // (face_refine.h). Measured: ISD 4.0 mm as fitted, 0.98 mm after the
+  // refinement (face → skin 0.10 mm, skin → face 1.14 mm, mostly the
+  // metal-streak spikes at the mouth and the nostrils; 1.19 mm with 8
+  // rounds). 1.3 mm catches a refinement that stops pulling the face onto
+  // the skin (the nose, the chin) without failing on small changes of the fit.
   ASSERT_TRUE(r.face_to_skin_fitted.has_value());
-  EXPECT_LT(r.face_to_skin.isd, 1.6);
+  EXPECT_LT(r.face_to_skin.isd, 1.3);
   EXPECT_LT(r.face_to_skin.isd, 0.5 * r.face_to_skin_fitted->isd);
   EXPECT_LT(r.face_to_skin.face_to_skin.mean, 0.3);
   // The outer skin leaves out the table and the airway walls: measured 69%

@@ -78,11 +78,13 @@ TEST(FaceRefine, PullsTheFaceOntoSkinItDoesNotReach) {
   const TriMesh face = test::geodesic_sphere(80.0, 4);
   const OuterSkinSurface outer = outer_skin_surface(skin, all(skin));
   const FaceSkinDistance before = face_skin_distance(face, outer);
-  const FaceRefineResult r = refine_face_to_skin(face, outer);
+  FaceRefineOptions o;
+  o.rounds = 8;  // enough for the bump (the default is set for the CT's face)
+  const FaceRefineResult r = refine_face_to_skin(face, outer, o);
   TriMesh refined = face;
   refined.V = r.V;
   const FaceSkinDistance after = face_skin_distance(refined, outer);
-  ASSERT_EQ(static_cast<int>(r.rounds.size()), FaceRefineOptions{}.rounds);
+  ASSERT_EQ(static_cast<int>(r.rounds.size()), o.rounds);
   // Measured: ISD 0.43 → 0.034 mm, farthest skin point 12 → 0.23 mm. The
   // bump's top is reached to within what the last round's stiffness holds
   // back (a few tenths of a millimetre at the tip of a 12 mm bump); the

@@ -105,8 +105,10 @@ FaceSkinDistance face_skin_distance(const TriMesh& face, const OuterSkinSurface&
                                     const FaceRegions& regions = {}, int threads = 0);
 
 struct FaceRefineOptions {
-  /// Rounds of correspondences and solve.
-  int rounds = 8;
+  /// Rounds of correspondences and solve. Shared CT: ISD 1.19 mm after 8
+  /// rounds, 0.98 mm after 16 (the stiffness falls more slowly and the
+  /// correspondences follow the mesh more often), 3.2 → 5.1 s.
+  int rounds = 16;
   /// Stiffness α of the first and the last round (geometric in between).
   /// 10 keeps the first displacement field close to smooth over tens of
   /// millimetres; 0.1 lets the last follow features of a few millimetres.
