@@ -41,6 +41,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/fit_scan.h"
+#include "headforge/fit/found_landmarks.h"
 #include "headforge/fit/generic_model.h"
 #include "headforge/fit/locate.h"
 #include "headforge/generic/annotate.h"
@@ -152,6 +153,10 @@ constexpr double kCoveredMm = 2.0;
 
 /// --noisy-landmarks SIGMA (mm; < 0: off).
 double g_noisy_landmarks_mm = -1.0;
+/// --auto-landmarks: the facial landmark detector as the fit's landmark source.
+fit::LandmarkSource g_auto_source;
+/// --set drop_box=K: leave out feature box K (experiments; -1: none).
+int g_drop_box = -1;
 
 /// Fits `cloud` (the scan, possibly moved by scan_from_truth: scan =
 /// M · truth coordinates) and measures it against the true head.
@@ -176,6 +181,34 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
         f.landmarks.emplace_back(ctx.lm_points[k].name,
                                  scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose() + e));
       }
+      return f;
+    };
+  }
+  if (g_auto_source && !exact_landmarks) {
+    // The detector, and its error against the truth per group (jaw 0-16,
+    // brows 17-26, nose 27-35, eyes 36-47, mouth 48-67), printed.
+    options.landmark_source = [&, scan_from_truth](const PointCloud& scan, const Eigen::Matrix4d& T,
+                                                   const fit::FitModel& model) {
+      fit::FoundLandmarks f = g_auto_source(scan, T, model);
+      const Eigen::Affine3d truth_from_scan = scan_from_truth.inverse();
+      double sum[5] = {}, used[5] = {};
+      int n[5] = {};
+      for (size_t i = 0; i < f.landmarks.size(); ++i) {
+        for (size_t k = 0; k < ctx.lm_points.size(); ++k)
+          if (ctx.lm_points[k].name == f.landmarks[i].first) {
+            const int g = k < 17 ? 0 : k < 27 ? 1 : k < 36 ? 2 : k < 48 ? 3 : 4;
+            const double e =
+                (truth_from_scan * f.landmarks[i].second - truth.skin.V.row(ctx.lm_ict[k]).transpose()).norm();
+            sum[g] += e;
+            ++n[g];
+            used[g] += f.weights.empty() || f.weights[i] > 0.0;
+          }
+      }
+      std::cout << "  detected landmarks (mean error, mm, count): ";
+      const char* names[] = {"jaw", "brows", "nose", "eyes", "mouth"};
+      for (int g = 0; g < 5; ++g) std::cout << names[g] << " " << (n[g] ? fmt(sum[g] / n[g]) : "-") << " (" << n[g] << ")  ";
+      std::cout << "\n";
+      for (const auto& w : f.warnings) std::cout << "  " << w << "\n";
       return f;
     };
   }
@@ -374,6 +407,7 @@ int main(int argc, char** argv) {
   bool variants = true, realistic = true;
   std::string json_path;
   bool with_landmarks = false;
+  bool no_auto = false;
   fit::FitOptions fo;
   std::vector<std::pair<std::string, double>> scan_set;
   for (int i = 1; i < argc; ++i) {
@@ -393,6 +427,20 @@ int main(int argc, char** argv) {
     else if (a == "--json") json_path = next();
     else if (a == "--with-landmarks") with_landmarks = true;
     else if (a == "--noisy-landmarks") g_noisy_landmarks_mm = std::stod(next());
+    else if (a == "--no-auto-landmarks") no_auto = true;
+    else if (a == "--auto-landmarks" || a == "--auto-landmark-groups") {
+      // --auto-landmark-groups W0,W1,W2,W3,W4: the groups' weights (jaw, brows, nose, eyes, mouth).
+      detect::FaceLandmarkOptions lo;
+      if (a == "--auto-landmark-groups") {
+        std::stringstream ss(next());
+        std::string item;
+        for (int g = 0; g < detect::kLandmarkGroupCount && std::getline(ss, item, ','); ++g)
+          lo.group_weights[static_cast<size_t>(g)] = std::stod(item);
+      }
+      std::string why;
+      g_auto_source = fit::default_facial_landmark_source(&why, lo);
+      if (!g_auto_source) std::cout << "fit_quality: " << why << "\n";
+    }
     else if (a == "--scan-set") {
       // Experiments on the typical scans: --scan-set NAME=VALUE (chin, ears, hair, noise, outliers, misreg).
       const std::string kv = next();
@@ -416,15 +464,23 @@ int main(int argc, char** argv) {
       else if (key == "landmark_weight") fo.global.landmark_weight = v;
       else if (key == "icp_landmark_share") fo.affine_icp_landmark_share = v;
       else if (key == "found_weight") fo.found_landmark_weight = v;
+      else if (key == "found_affine_share") fo.found_landmark_affine_share = v;
+      else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
       else {
         std::cerr << "fit_quality: unknown option " << key << "\n";
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--with-landmarks] [--set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--with-landmarks] [--no-auto-landmarks] [--auto-landmark-groups W,W,W,W,W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
+  }
+  if (!no_auto && !g_auto_source && g_noisy_landmarks_mm < 0.0) {
+    // The fit's default (as `headforge fit`): the facial landmark detector.
+    std::string why;
+    g_auto_source = fit::default_facial_landmark_source(&why);
+    if (!g_auto_source) std::cout << "fit_quality: " << why << "\n";
   }
   if (!std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
     std::cout << "fit_quality: ICT data not found in " << ict << "; skipped\n";
@@ -434,6 +490,8 @@ int main(int argc, char** argv) {
     const generic::GenericHead head = generic::load_generic_head();
     Context ctx;
     ctx.model = fit::fit_model_from(head);
+    if (g_drop_box >= 0 && g_drop_box < static_cast<int>(ctx.model.boxes.size()))
+      ctx.model.boxes.erase(ctx.model.boxes.begin() + g_drop_box);
     const generic::IctHead neutral = generic::load_ict_head(ict);
     ctx.ict_points = fit::ict_points(head.control, neutral);
     const generic::LandmarkSet* set = head.annotations.find_landmark_set("multipie68");

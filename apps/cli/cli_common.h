@@ -65,6 +65,7 @@ struct FitRunArgs {
   int levels = 3;
   bool clip_back = false;
   bool no_local = false;
+  bool no_auto_landmarks = false;
 };
 /// Fits the generic head to args.scan and writes the outputs into
 /// args.output; throws the library's exceptions (call inside run_guarded).

@@ -1,5 +1,5 @@
 // headforge fit SCAN -o DIR [--generic DIR] [--up AXIS] [--forward AXIS]
-// [--levels L] [--clip-back] [--no-local] [--json FILE]: fits the generic
+// [--levels L] [--clip-back] [--no-local] [--no-auto-landmarks] [--json FILE]: fits the generic
 // head to a scan (point cloud or mesh vertices) fully automatically.
 #include <nlohmann/json.hpp>
 
@@ -9,6 +9,7 @@
 
 #include "cli_common.h"
 #include "headforge/core/errors.h"
+#include "headforge/fit/found_landmarks.h"
 #include "headforge/fit/generic_model.h"
 #include "headforge/io/file_util.h"
 #include "headforge/io/landmarks_io.h"
@@ -75,6 +76,8 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
       o.landmarks.emplace_back(l.name, l.position);
     }
   }
+  std::string no_detector;
+  if (o.landmarks.empty() && !a.no_auto_landmarks) o.landmark_source = fit::default_facial_landmark_source(&no_detector);
   io::ReadOptions ro;
   ro.read_materials = false;
   const io::Geometry geometry = io::read_geometry(a.scan, ro);
@@ -116,6 +119,8 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
   nlohmann::json m = {{"scan", a.scan},
                       {"points", r.points},
                       {"points_measured", r.metric_points},
+                      {"landmarks_found", r.found_landmarks},
+                      {"landmark_detection_seconds", r.landmark_seconds},
                       {"isolated_points", r.isolated_points},
                       {"diagonal", r.diagonal},
                       {"stages", stages},
@@ -142,6 +147,7 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
                               ? subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, r.hierarchy.hierarchy.levels())
                               : r.control;
   viz::write_png(fit::fit_preview(surface, scan, r), dir / "preview.png");
+  if (!no_detector.empty()) report_message(ctx.reporter.get(), no_detector, true);
   for (const std::string& w : r.warnings) report_message(ctx.reporter.get(), w, true);
   say(ctx, "fitted " + name + " (" + std::to_string(r.points) + " points) in " + std::to_string(r.seconds) + " s");
   say(ctx, fit::format_stage_table(r));
@@ -168,6 +174,8 @@ void register_fit_command(CLI::App& app, CliContext& ctx) {
   sub->add_option("--landmarks", a->landmarks,
                   "Named landmark positions on the scan (.json, .csv, MeshLab .pp) constraining the fit")
       ->check(CLI::ExistingFile);
+  sub->add_flag("--no-auto-landmarks", a->no_auto_landmarks,
+                "Do not detect facial landmarks on the scan (used when no --landmarks are given)");
   sub->add_option("--json", a->json, "Also write metrics.json's content to this file");
   sub->callback([&ctx, a] {
     run_guarded(ctx, [&] { run_fit_to_folder(ctx, *a); });

@@ -242,7 +242,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
                      landmark_targets[i].weight});
     result.initial.transform =
         refine_affine(model.control, sub, result.initial.transform, diag, options.affine_icp_iterations,
-                      options.affine_icp_point_share, alm, options.affine_icp_landmark_share);
+                      options.affine_icp_point_share, alm,
+                      user_landmarks ? options.affine_icp_landmark_share : options.found_landmark_affine_share);
     result.initial.final_scan_planes.clear();
     for (const ClipPlane& p : model.clip_planes) result.initial.final_scan_planes.push_back(transform_plane(p, result.initial.transform));
     for (const ClipPlane& p : options.initial.scan_clip_planes) result.initial.final_scan_planes.push_back(p);
@@ -259,7 +260,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     for (double& w : weights) w *= options.found_landmark_weight;
     match_landmarks(found.landmarks, weights);
     result.found_landmarks = static_cast<int>(landmark_targets.size());
-    if (!landmark_targets.empty()) affine_icp();
+    if (!landmark_targets.empty() && options.found_landmark_affine_share > 0.0) affine_icp();
     result.landmark_seconds = seconds_since(t_detect);
   }
   TriMesh current = model.control;

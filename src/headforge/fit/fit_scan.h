@@ -88,9 +88,18 @@ struct FitOptions {
   /// Used when no landmarks are given: after the silhouettes and the
   /// affine ICP it finds landmarks on the scan, which then act as given
   /// ones (the affine ICP runs again with them; global fitting pulls them)
-  /// with their weights times `found_landmark_weight`. Empty: none.
+  /// with their weights times `found_landmark_weight`. Empty: none (the
+  /// library does not load a detector by itself; `headforge fit` and
+  /// `demo` pass fit/found_landmarks.h's facial landmark detector).
   LandmarkSource landmark_source;
-  double found_landmark_weight = 1.0;
+  /// 0.02 (so ω × 0.02 = 0.2 per landmark) and a share of 0.1: measured on
+  /// the detector's points (2–7 mm off) over typical scans of random ICT
+  /// heads and the realistic scan (docs/fit.md); weight 1 and share 0.5,
+  /// right for exact landmarks, pinned the fit to the detector's errors.
+  double found_landmark_weight = 0.02;
+  /// Their share of the second affine ICP's weight (0: no second ICP; the
+  /// found landmarks then act in global fitting only).
+  double found_landmark_affine_share = 0.1;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.

@@ -1,0 +1,62 @@
+#include "headforge/fit/found_landmarks.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "headforge/core/errors.h"
+
+namespace headforge::fit {
+
+LandmarkSource facial_landmark_source(std::shared_ptr<const detect::FaceLandmarkDetector> detector) {
+  if (!detector) return {};
+  return [detector](const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan, const FitModel& model) {
+    FoundLandmarks found;
+    // The model's 68 points in the detector's order, in the generic frame.
+    const std::vector<std::string>& names = detect::multipie68_names();
+    RowMatX3d generic68(static_cast<Eigen::Index>(names.size()), 3);
+    for (size_t k = 0; k < names.size(); ++k) {
+      const auto it = std::find_if(model.landmarks.begin(), model.landmarks.end(),
+                                   [&](const ModelLandmark& l) { return l.name == names[k]; });
+      if (it == model.landmarks.end() || it->face < 0 || it->face >= model.control.num_faces()) {
+        found.warnings.push_back("the generic model has no landmark '" + names[k] +
+                                 "': no facial landmarks detected");
+        return found;
+      }
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      for (int c = 0; c < 3; ++c) g += it->bary[c] * model.control.V.row(model.control.F(it->face, c)).transpose();
+      generic68.row(static_cast<Eigen::Index>(k)) = g.transpose();
+    }
+    detect::FaceLandmarkResult r;
+    try {
+      r = detector->detect(scan, generic_to_scan, generic68);
+    } catch (const ProcessingError& e) {
+      found.warnings.push_back(std::string("facial landmarks not detected: ") + e.what());
+      return found;
+    }
+    for (const std::string& w : r.warnings) found.warnings.push_back("facial landmarks: " + w);
+    for (const detect::FaceLandmark& l : r.landmarks) {
+      if (!l.valid || !(l.weight > 0.0)) continue;
+      found.landmarks.emplace_back(l.name, l.position);
+      found.weights.push_back(l.weight);
+    }
+    return found;
+  };
+}
+
+LandmarkSource default_facial_landmark_source(std::string* why_not, const detect::FaceLandmarkOptions& options) {
+  const std::string path = options.model_path.empty() ? detect::default_model_path() : options.model_path;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    if (why_not) *why_not = "the facial landmark model " + path + " is missing: fitted without landmarks";
+    return {};
+  }
+  try {
+    return facial_landmark_source(std::make_shared<const detect::FaceLandmarkDetector>(options));
+  } catch (const IoError& e) {
+    if (why_not) *why_not = std::string("the facial landmark model could not be read (") + e.what() +
+                            "): fitted without landmarks";
+    return {};
+  }
+}
+
+}  // namespace headforge::fit

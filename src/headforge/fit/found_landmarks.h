@@ -1,0 +1,31 @@
+#pragma once
+// The facial landmark detector (detect/face_landmarks.h) as the fit's
+// landmark source (FitOptions::landmark_source): after stage 1 the scan's
+// front view is rendered in the head frame the alignment found, dlib's
+// 68-point predictor places the Multi-PIE points, and they are
+// back-projected onto the scan. Each point enters the fit with the
+// detector's weight (its group's weight when a scan point backs it, 0 for
+// the jaw outline and for points over holes), so only the groups the
+// detector reports as reliable are used.
+//
+// The generic model needs the annotations' 68 Multi-PIE landmarks by the
+// detector's names; a model without them gets no landmarks (a warning).
+#include <memory>
+#include <string>
+
+#include "headforge/detect/face_landmarks.h"
+#include "headforge/fit/fit_scan.h"
+
+namespace headforge::fit {
+
+/// A landmark source over a loaded detector (shared: one model file serves
+/// many fits; detect() is not re-entrant, so one fit at a time uses it).
+LandmarkSource facial_landmark_source(std::shared_ptr<const detect::FaceLandmarkDetector> detector);
+
+/// The detector with its default model (detect::default_model_path()), or
+/// an empty source and the reason in `*why_not` when the model file cannot
+/// be read (the fit then runs without landmarks).
+LandmarkSource default_facial_landmark_source(std::string* why_not = nullptr,
+                                              const detect::FaceLandmarkOptions& options = {});
+
+}  // namespace headforge::fit
