@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/detect/face_landmarks.h"
 #include "headforge/fit/generic_model.h"
@@ -69,15 +70,12 @@ std::string cell(const Stats& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::filesystem::path ict;
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
-    ict = std::filesystem::path(env) / "ict";
-  else
-    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  std::filesystem::path ict = core::shared_data_dir() / "ict";
   int heads = 3, points = 300000;
   unsigned first_seed = 101;
   detect::FaceLandmarkOptions dopt;
   std::string json_path, images;
+  bool calibrate = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -96,10 +94,11 @@ int main(int argc, char** argv) {
     else if (a == "--no-mirror") dopt.mirror_average = false;
     else if (a == "--no-detector") dopt.use_face_detector = false;
     else if (a == "--images") images = next();
+    else if (a == "--calibrate") calibrate = true;
     else if (a == "--json") json_path = next();
     else {
       std::cerr << "usage: detect_quality [--ict DIR] [--heads N] [--points N] [--first-seed S] [--size PX] "
-                   "[--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE]\n";
+                   "[--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--calibrate] [--json FILE]\n";
       return 1;
     }
   }
@@ -112,6 +111,8 @@ int main(int argc, char** argv) {
     std::cout << "detect_quality: dlib landmark model " << model << " not found; skipped\n";
     return 0;
   }
+  if (calibrate) dopt.offsets.clear();
+  std::vector<Eigen::Vector3d> signed_sum(detect::kFaceLandmarkCount, Eigen::Vector3d::Zero());
   try {
     const generic::GenericHead head = generic::load_generic_head();
     const fit::FitModel fm = fit::fit_model_from(head);
@@ -130,6 +131,8 @@ int main(int argc, char** argv) {
     std::cout << "| head | stage 1 s | detect s (render / face / predict) | face found | valid | all 68 | jaw | brows | "
                  "nose | eyes | mouth | stage-1 generic landmarks, all 68 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     int invalid_total = 0;
+    std::vector<Eigen::Vector3d> bias(detect::kLandmarkGroupCount, Eigen::Vector3d::Zero());
+    std::vector<int> bias_n(detect::kLandmarkGroupCount, 0);
     for (int h = 0; h < heads; ++h) {
       generic::RandomIctHeadOptions ro;
       ro.seed = first_seed + static_cast<unsigned>(h);
@@ -161,6 +164,14 @@ int main(int argc, char** argv) {
         double e = -1;
         if (l.valid) {
           e = (l.position - truth).norm();
+          // Signed error in the picture's frame: right, up, toward the camera.
+          const Eigen::Vector3d d = l.position - truth;
+          bias[static_cast<size_t>(g)] += Eigen::Vector3d(d.dot(r.camera.right), d.dot(r.camera.up), -d.dot(r.camera.view));
+          ++bias_n[static_cast<size_t>(g)];
+          // In generic units (the offsets' units).
+          const double sc = std::cbrt(std::abs(align.transform.topLeftCorner<3, 3>().determinant()));
+          signed_sum[static_cast<size_t>(i)] +=
+              Eigen::Vector3d(d.dot(r.camera.right), d.dot(r.camera.up), -d.dot(r.camera.view)) / sc;
           ge[static_cast<size_t>(g)].push_back(e);
           ae.push_back(e);
           group_err[static_cast<size_t>(g)].push_back(e);
@@ -194,13 +205,29 @@ int main(int argc, char** argv) {
       std::cout << "| " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << " | "
                 << cell(stats(group_err[static_cast<size_t>(g)])) << " | " << cell(stats(group_base[static_cast<size_t>(g)]))
                 << " |\n";
-    std::cout << "| all 68 | " << cell(stats(all_err)) << " | " << cell(stats(all_base)) << " |\n";
+    std::cout << "\nMean signed error per group in the picture's frame (right / up / toward the camera, mm):\n";
+    for (int g = 0; g < detect::kLandmarkGroupCount; ++g) {
+      const Eigen::Vector3d b = bias[static_cast<size_t>(g)] / std::max(1, bias_n[static_cast<size_t>(g)]);
+      std::cout << "  " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << ": " << fmt(b.x())
+                << " / " << fmt(b.y()) << " / " << fmt(b.z()) << "\n";
+    }
+    std::cout << "\n| all 68 | " << cell(stats(all_err)) << " | " << cell(stats(all_base)) << " |\n";
     std::cout << "| 51 without the jaw | " << cell(stats(face_err)) << " | |\n";
     std::cout << "\ninvalid (no surface): " << invalid_total << "\nper landmark mean (mm):";
     for (int i = 0; i < detect::kFaceLandmarkCount; ++i)
       std::cout << (i % 12 == 0 ? "\n  " : " ") << i << ":"
                 << (per_index_n[static_cast<size_t>(i)] ? fmt(per_index_sum[static_cast<size_t>(i)] / per_index_n[static_cast<size_t>(i)], 1) : "-");
     std::cout << "\n";
+    if (calibrate) {
+      // The offsets table (src/headforge/detect/landmark_offsets.inc).
+      std::cout << "\n// generated by detect_quality --calibrate --first-seed " << first_seed << " --heads " << heads << "\n";
+      for (int i = 0; i < detect::kFaceLandmarkCount; ++i) {
+        const int cnt = std::max(1, per_index_n[static_cast<size_t>(i)]);
+        const Eigen::Vector3d m = signed_sum[static_cast<size_t>(i)] / cnt;
+        std::cout << "{" << fmt(m.x(), 3) << ", " << fmt(m.y(), 3) << ", " << fmt(m.z(), 3) << "}"
+                  << (i + 1 < detect::kFaceLandmarkCount ? ",\n" : "\n");
+      }
+    }
     if (!json_path.empty()) {
       std::ofstream f(json_path);
       f << out.dump(2) << "\n";

@@ -38,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/fit_scan.h"
@@ -399,10 +400,7 @@ void print_stage_correspondence(const Measured& m) {
 
 int main(int argc, char** argv) {
   std::filesystem::path ict;
-  if (const char* env = std::getenv("HEADFORGE_DATA"); env && *env)
-    ict = std::filesystem::path(env) / "ict";
-  else
-    ict = std::filesystem::path(HEADFORGE_SOURCE_DIR) / ".." / "shared" / "data" / "ict";
+  ict = headforge::core::shared_data_dir() / "ict";
   int heads = 2, points = 300000;
   bool variants = true, realistic = true;
   std::string json_path;
