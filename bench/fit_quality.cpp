@@ -1,8 +1,9 @@
 // The quality bar of the scan fit (docs/scansim.md, "Benchmark"): random ICT
 // heads in arbitrary position and yaw, scanned by the virtual scanner
 // (`typical`, 300,000 points), fitted fully automatically (the default
-// generic head asset, 3 levels, no landmarks), and measured against the
-// truth:
+// generic head asset, 3 levels, no landmarks given; the facial landmark
+// detector finds some, as in `headforge fit`; --no-auto-landmarks turns it
+// off), and measured against the truth:
 //  - correspondence error: every point of the asset's ICT correspondence
 //    read off the fit with locate (finest level) against the same ICT vertex
 //    on the true head, over the face (ICT 0..9408) and the whole skin
