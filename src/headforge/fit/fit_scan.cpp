@@ -369,7 +369,10 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     ho.level0_details = options.control_details.value_or(options.scan_faces.rows() > 0);
     ho.reporter = options.reporter;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
-    const TriMesh finest = subdiv::hierarchy_level_mesh(result.hierarchy.hierarchy, options.levels);
+    // The build already holds the finest level: no second evaluation of the hierarchy.
+    TriMesh finest;
+    finest.V = result.hierarchy.levels.back();
+    finest.F = result.hierarchy.faces;
     result.stages.push_back(measure("subdivision", finest, metric, isolated, diag, seconds_since(t)));
   }
 
