@@ -237,7 +237,8 @@ void register_all() {
                                      const Case& c = cases()[i];
                                      anatomy::MarchingCubesOptions o;
                                      o.iso = c.iso;
-                                       long long tris = 0;
+                                     o.threads = threads;
+                                     long long tris = 0;
                                      for (auto _ : st) {
                                        auto r = anatomy::marching_cubes(c.volume, o);
                                        tris = r.mesh.num_faces();
