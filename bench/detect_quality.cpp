@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/detect/face_landmarks.h"
@@ -37,30 +38,9 @@
 namespace {
 
 using namespace headforge;
-
-struct Stats {
-  double mean = 0, median = 0, max = 0;
-  int count = 0;
-};
-
-Stats stats(std::vector<double> v) {
-  Stats s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.count = static_cast<int>(v.size());
-  s.mean = sum / static_cast<double>(v.size());
-  s.median = v[v.size() / 2];
-  s.max = v.back();
-  return s;
-}
-
-std::string fmt(double x, int prec = 2) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, x);
-  return b;
-}
+using Stats = bench::ErrorStats;
+using bench::fmt;
+Stats stats(std::vector<double> v) { return bench::error_stats(std::move(v)); }
 
 std::string cell(const Stats& s) {
   if (s.count == 0) return "-";

@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/mesh_index.h"
@@ -54,33 +55,11 @@
 namespace {
 
 using namespace headforge;
+using Stats = bench::ErrorStats;
+using bench::fmt;
+Stats stats(std::vector<double> v) { return bench::error_stats(std::move(v)); }
 
 constexpr int kFaceEnd = 9409;  // ICT face vertices 0..9408
-
-struct Stats {
-  double mean = 0, median = 0, p95 = 0, max = 0;
-  int count = 0;
-};
-
-Stats stats(std::vector<double> v) {
-  Stats s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.count = static_cast<int>(v.size());
-  s.mean = sum / static_cast<double>(v.size());
-  s.median = v[v.size() / 2];
-  s.p95 = v[std::min(v.size() - 1, static_cast<size_t>(0.95 * static_cast<double>(v.size())))];
-  s.max = v.back();
-  return s;
-}
-
-std::string fmt(double x, int prec = 2) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", prec, x);
-  return b;
-}
 
 std::string fmt4(const Stats& s) { return fmt(s.mean) + " / " + fmt(s.median) + " / " + fmt(s.p95) + " / " + fmt(s.max, 1); }
 
