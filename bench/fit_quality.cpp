@@ -34,6 +34,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <cctype>
 #include <random>
 #include <sstream>
 #include <string>
@@ -42,6 +44,7 @@
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/fit_scan.h"
 #include "headforge/fit/found_landmarks.h"
@@ -50,6 +53,7 @@
 #include "headforge/generic/annotate.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
+#include "headforge/io/mesh_io.h"
 #include "headforge/scansim/scan_sim.h"
 
 namespace {
@@ -126,7 +130,115 @@ struct Context {
   /// the nearest annotated landmark on the ICT neutral when it is within
   /// kRegionMm, else forehead (face vertices above the brows) or rest.
   std::vector<int> region;
+  /// Annotation region of every control face (--dump): the first of
+  /// kDumpRegions holding all three corners, else "other".
+  std::vector<std::string> face_region;
 };
+
+/// --dump DIR: per run, the finest level and the far scan points (see dump_far_points).
+std::filesystem::path g_dump_dir;
+/// The simulated scan being fitted (source face and view of every point), for --dump.
+const scansim::ScanResult* g_scan_truth = nullptr;
+/// Most specific first.
+const char* const kDumpRegions[] = {"eyes", "nostrils", "lips", "ears", "forehead", "lower_jaw", "neck", "scalp", "face"};
+
+/// --dump: where the largest scan → surface distances of the measured,
+/// not isolated points are. Writes DIR/<run>_finest.ply and DIR/<run>_far.ply
+/// (the points farther than 1% of the diagonal, with their distance in % of
+/// the diagonal, view, whether they sample an eyeball, the annotation region
+/// at their closest fitted point as an index into kDumpRegions, and the sign:
+/// +1 in front of the fitted surface, −1 behind), and prints the points
+/// beyond 1.2% grouped by region, source and view, and the 12 farthest.
+void dump_far_points(const Context& ctx, const std::string& name, const PointCloud& cloud, const fit::FitResult& r,
+                     const TriMesh& finest, int levels, int skin_faces, const MeshIndex& truth_index,
+                     const Eigen::Affine3d& truth_from_scan) {
+  std::string file;
+  for (char c : name) file += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  std::filesystem::create_directories(g_dump_dir);
+  io::write_mesh(finest, g_dump_dir / (file + "_finest.ply"));
+  const double diag = r.diagonal;
+  std::vector<int> rows;
+  int flagged[2] = {}, total[2] = {};  // [0] simulated outliers, [1] surface samples
+  for (size_t i = 0; i < r.metric_indices.size(); ++i) {
+    if (!r.metric_isolated[i]) rows.push_back(r.metric_indices[i]);
+    if (!g_scan_truth) continue;
+    const int surface = g_scan_truth->source_face[r.metric_indices[i]] >= 0;
+    ++total[surface];
+    flagged[surface] += r.metric_isolated[i];
+  }
+  if (g_scan_truth)
+    std::cout << "  isolated points: " << flagged[0] << " of the " << total[0] << " measured simulated outliers, "
+              << flagged[1] << " of the " << total[1] << " measured surface samples\n";
+  RowMatX3d P(static_cast<Eigen::Index>(rows.size()), 3);
+  for (size_t i = 0; i < rows.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = cloud.P.row(rows[i]);
+  const MeshIndex index(finest);
+  const ClosestPoints cp = index.closest_points(P);
+  const RowMatX3d FN = face_normals(finest);
+  auto region_of = [&](int level_face) {
+    const std::string& n = ctx.face_region[static_cast<size_t>(level_face >> (2 * levels))];
+    for (int k = 0; k < 9; ++k)
+      if (n == kDumpRegions[k]) return k;
+    return 9;
+  };
+  struct Far {
+    int row;
+    double pct, sign, truth_mm;
+    int region, view, source;  // source: 0 skin, 1 eyeball, −1 outlier or unknown
+  };
+  std::vector<Far> far;
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const double pct = 100.0 * cp.distance[i] / diag;
+    if (pct <= 1.0) continue;
+    Far f{rows[static_cast<size_t>(i)], pct, 0.0, -1.0, region_of(cp.face[i]), -1, -1};
+    f.sign = (P.row(i) - cp.point.row(i)).dot(FN.row(cp.face[i])) >= 0.0 ? 1.0 : -1.0;
+    if (g_scan_truth) {
+      const int sf = g_scan_truth->source_face[f.row];
+      f.view = g_scan_truth->view[f.row];
+      f.source = sf < 0 ? -1 : sf < skin_faces ? 0 : 1;
+    }
+    const Eigen::Vector3d x = truth_from_scan * Eigen::Vector3d(P.row(i).transpose());
+    // Off its noise-free sample (noise and view misregistration) when known, else off the true skin.
+    f.truth_mm = g_scan_truth && f.source >= 0 ? (x - g_scan_truth->clean.row(f.row).transpose()).norm()
+                                              : truth_index.closest_points(RowMatX3d(x.transpose())).distance[0];
+    far.push_back(f);
+  }
+  std::sort(far.begin(), far.end(), [](const Far& a, const Far& b) { return a.pct > b.pct; });
+  PointCloud out;
+  out.P.resize(static_cast<Eigen::Index>(far.size()), 3);
+  Eigen::VectorXd dist(out.P.rows()), view(out.P.rows()), eye(out.P.rows()), reg(out.P.rows()), sign(out.P.rows());
+  for (size_t k = 0; k < far.size(); ++k) {
+    const Eigen::Index i = static_cast<Eigen::Index>(k);
+    out.P.row(i) = cloud.P.row(far[k].row);
+    dist[i] = far[k].pct;
+    view[i] = far[k].view;
+    eye[i] = far[k].source;
+    reg[i] = far[k].region;
+    sign[i] = far[k].sign;
+  }
+  out.scalars = {{"distance_percent", dist}, {"view", view}, {"eyeball", eye}, {"region", reg}, {"sign", sign}};
+  io::write_point_cloud(out, g_dump_dir / (file + "_far.ply"));
+  std::map<std::string, std::pair<int, double>> groups;
+  for (const Far& f : far) {
+    if (f.pct <= 1.2) continue;
+    const std::string key = std::string(f.region < 9 ? kDumpRegions[f.region] : "other") +
+                            (f.source == 1 ? ", eyeball" : f.source == 0 ? ", skin" : ", ?") +
+                            (f.sign > 0 ? ", in front" : ", behind") + ", view " + std::to_string(f.view);
+    auto& g = groups[key];
+    ++g.first;
+    g.second = std::max(g.second, f.pct);
+  }
+  std::cout << "  far points (" << far.size() << " beyond 1% of the diagonal; beyond 1.2% by region, source, side, view: "
+            << "count, max %):\n";
+  for (const auto& [k, g] : groups) std::cout << "    " << k << ": " << g.first << ", " << fmt(g.second) << "\n";
+  for (size_t k = 0; k < std::min<size_t>(12, far.size()); ++k) {
+    const Far& f = far[k];
+    const Eigen::Vector3d x = cloud.P.row(f.row).transpose();
+    std::cout << "    " << fmt(f.pct) << "% at (" << fmt(x.x(), 1) << ", " << fmt(x.y(), 1) << ", " << fmt(x.z(), 1)
+              << "): " << (f.region < 9 ? kDumpRegions[f.region] : "other")
+              << (f.source == 1 ? ", eyeball" : f.source == 0 ? ", skin" : ", ?") << ", view " << f.view
+              << (f.sign > 0 ? ", in front" : ", behind") << ", " << fmt(f.truth_mm) << " mm off its true position\n";
+  }
+}
 
 
 
@@ -234,6 +346,11 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
     ict = fit::locate_on_control(r.control, ctx.ict_points);
     lm = fit::locate_on_control(r.control, ctx.lm_points);
     finest = r.control;
+  }
+  if (!g_dump_dir.empty()) {
+    const MeshIndex truth_index(truth_skin_mesh);
+    dump_far_points(ctx, name, cloud, r, finest, h.levels(), truth.skin.num_faces(), truth_index,
+                    scan_from_truth.inverse());
   }
   // Correspondence after every stage.
   {
@@ -418,6 +535,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-variants") variants = false;
     else if (a == "--no-realistic") realistic = false;
     else if (a == "--json") json_path = next();
+    else if (a == "--dump") g_dump_dir = next();
     else if (a == "--with-landmarks") with_landmarks = true;
     else if (a == "--noisy-landmarks") g_noisy_landmarks_mm = std::stod(next());
     else if (a == "--no-auto-landmarks") no_auto = true;
@@ -471,12 +589,13 @@ int main(int argc, char** argv) {
       else if (key == "found_affine_share") fo.found_landmark_affine_share = v;
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
+      else if (key == "isolation_local") fo.isolation_local_factor = v;
       else {
         std::cerr << "fit_quality: unknown option " << key << "\n";
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
   }
@@ -494,6 +613,18 @@ int main(int argc, char** argv) {
     const generic::GenericHead head = generic::load_generic_head();
     Context ctx;
     ctx.model = fit::fit_model_from(head);
+    ctx.face_region.assign(static_cast<size_t>(head.control.num_faces()), "other");
+    for (int f = 0; f < head.control.num_faces(); ++f)
+      for (const char* rn : kDumpRegions)
+        if (const generic::Region* reg = head.annotations.find_region(rn)) {
+          int in = 0;
+          for (int c = 0; c < 3; ++c)
+            in += std::find(reg->vertices.begin(), reg->vertices.end(), head.control.F(f, c)) != reg->vertices.end();
+          if (in == 3) {
+            ctx.face_region[static_cast<size_t>(f)] = rn;
+            break;
+          }
+        }
     if (g_drop_box >= 0 && g_drop_box < static_cast<int>(ctx.model.boxes.size()))
       ctx.model.boxes.erase(ctx.model.boxes.begin() + g_drop_box);
     const generic::IctHead neutral = generic::load_ict_head(ict);
@@ -573,6 +704,7 @@ int main(int argc, char** argv) {
         else throw InvalidInput("unknown scan option " + key);
       }
       const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+      g_scan_truth = &scan;
       const TriMesh truth_skin = skin_only(person.head);
       std::ostringstream w;
       for (double x : person.weights) w << fmt(x) << " ";
@@ -633,6 +765,7 @@ int main(int argc, char** argv) {
       // Only the skin occludes (docs/scansim.md): the peers' share of eyeball points.
       for (int f = 0; f < id5.skin.num_faces(); ++f) so.occluder_faces.push_back(f);
       const scansim::ScanResult scan = scansim::simulate_scan(surface, so);
+      g_scan_truth = &scan;
       const MeshIndex skin_index(id5.skin);
       const ClosestPoints d = skin_index.closest_points(scan.cloud.P, 2.0);
       double sum = 0;

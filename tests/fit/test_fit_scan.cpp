@@ -53,6 +53,44 @@ fit::FitModel ict_model(const TriMesh& skin, const std::vector<int>& lm) {
   return m;
 }
 
+// The stage table's isolated points on a plane sampled on a unit grid
+// (spacing: mean distance to the 8 nearest points = (4 + 4√2) / 8 ≈ 1.21),
+// with a patch sampled twice as sparsely and three stray points above it.
+TEST(FitScan, IsolatedPointsAreStrayByTheGlobalOrTheLocalTest) {
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j)
+      if (i < 40 || (i % 2 == 0 && j % 2 == 0)) p.emplace_back(i, j, 0.0);  // rows 40..59: spacing 2
+  const int surface = static_cast<int>(p.size());
+  p.emplace_back(20.3, 20.6, 5.0);   // 5 units above dense data: spacing ≈ 5.2 < 12 × 1.21
+  p.emplace_back(30.3, 10.6, 40.0);  // far above: spacing ≈ 40 > 12 × 1.21
+  p.emplace_back(50.3, 30.6, 5.0);   // 5 units above the sparse patch: ≈ 5.6, its neighbours ≈ 2.4
+  RowMatX3d P(static_cast<Eigen::Index>(p.size()), 3);
+  for (size_t i = 0; i < p.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  const PointIndex index(P);
+  std::vector<int> all(p.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  auto flagged = [&](double local_factor) {
+    const std::vector<char> iso = fit::isolated_points(P, index, all, 8, 12.0, local_factor);
+    std::vector<int> out;
+    for (size_t i = 0; i < iso.size(); ++i)
+      if (iso[i]) out.push_back(static_cast<int>(i));
+    return out;
+  };
+  // Global test alone: only the far stray point (the near ones have
+  // neighbours on the surface 5 units away, under 12 × the median).
+  EXPECT_EQ(flagged(0.0), std::vector<int>({surface + 1}));
+  // With the local test (3 ×): the stray point above the dense data is 4.3 ×
+  // its neighbours' spacing, flagged; above the sparse patch 2.3 ×, not; the
+  // sparse patch itself (its points 2 × sparser than the rest, 1 × their
+  // neighbours) and the plane's edges and corners (at most 1.5 × their
+  // neighbours) stay.
+  EXPECT_EQ(flagged(3.0), std::vector<int>({surface, surface + 1}));
+  // A subset of rows is measured against the spacing of all the points.
+  const std::vector<char> sub = fit::isolated_points(P, index, {surface, 0}, 8, 12.0, 3.0);
+  EXPECT_EQ(sub, std::vector<char>({1, 0}));
+}
+
 TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
   const std::filesystem::path dir = obj.parent_path();
@@ -64,7 +102,8 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   ASSERT_EQ(model.landmarks.size(), 68u);
   test::ScanImitation s;
   s.points = test::sanitized_build() ? 10000 : 60000;
-  const PointCloud scan0 = test::imitate_scan(identity, s);
+  std::vector<int> source_face;
+  const PointCloud scan0 = test::imitate_scan(identity, s, &source_face);
   // Millimetres, turned 90° about x and a little about y, shifted.
   const Eigen::Matrix4d M = test::similarity(
       10.0,
@@ -88,6 +127,22 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   // Each stage no worse than the one before (5% slack for the noise of a
   // distance that is already at the noise floor).
   for (size_t i = 1; i < r.stages.size(); ++i) EXPECT_LE(r.stages[i].mean, 1.05 * r.stages[i - 1].mean) << i;
+  // The isolated points are the uniform outliers (source face −1), by the
+  // data alone: none of the surface samples, most outliers (those left lie
+  // within a few spacings of the surface). Measured with 60,000 points: 191
+  // of the 218 measured outliers (88%), 125 (57%) with the global test
+  // alone; the bound leaves room for other seeds (the sanitizer run's
+  // 10,000 points are not checked: 50 outliers make a coarse fraction).
+  int outliers = 0, outliers_isolated = 0, surface_isolated = 0;
+  for (size_t i = 0; i < r.metric_indices.size(); ++i) {
+    const bool outlier = source_face[static_cast<size_t>(r.metric_indices[i])] < 0;
+    outliers += outlier;
+    (outlier ? outliers_isolated : surface_isolated) += r.metric_isolated[i];
+  }
+  std::cout << "isolated: " << outliers_isolated << " of " << outliers << " outliers, " << surface_isolated
+            << " surface samples\n";
+  EXPECT_EQ(surface_isolated, 0);
+  if (!test::sanitized_build()) EXPECT_GE(outliers_isolated, 0.75 * outliers);
   // Global fitting reaches near the noise floor: σ = 0.1% of the diagonal
   // per axis puts points σ·√(2/π) ≈ 0.08% from the true surface on average.
   EXPECT_LT(r.stages[2].mean_percent, 0.15);

@@ -25,11 +25,17 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
+/// Every stride-th row of P, at most max_points of them; `rows` (if given)
+/// receives the rows taken.
+RowMatX3d even_subsample(const RowMatX3d& P, int max_points, std::vector<int>* rows = nullptr) {
   const Eigen::Index n = P.rows();
   const Eigen::Index stride = std::max<Eigen::Index>(1, (n + max_points - 1) / std::max(1, max_points));
   RowMatX3d out((n + stride - 1) / stride, 3);
-  for (Eigen::Index i = 0; i < out.rows(); ++i) out.row(i) = P.row(i * stride);
+  if (rows) rows->resize(static_cast<size_t>(out.rows()));
+  for (Eigen::Index i = 0; i < out.rows(); ++i) {
+    out.row(i) = P.row(i * stride);
+    if (rows) (*rows)[static_cast<size_t>(i)] = static_cast<int>(i * stride);
+  }
   return out;
 }
 
@@ -160,6 +166,40 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
 
 }  // namespace
 
+std::vector<char> isolated_points(const RowMatX3d& points, const PointIndex& index, const std::vector<int>& measured,
+                                  int neighbours, double factor, double local_factor) {
+  std::vector<char> isolated(measured.size(), 0);
+  if (neighbours <= 0 || points.rows() <= neighbours || measured.empty()) return isolated;
+  // Spacing of every point (the local test compares a measured point's
+  // spacing with its neighbours' own).
+  const KnnResult knn = index.knn(points, neighbours + 1);
+  std::vector<double> spacing(static_cast<size_t>(points.rows()), 0.0);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    double sum = 0.0;
+    for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+    spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
+  }
+  std::vector<double> sorted;
+  sorted.reserve(measured.size());
+  for (int r : measured) sorted.push_back(spacing[static_cast<size_t>(r)]);
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double limit = factor * sorted[sorted.size() / 2];
+  std::vector<double> local;
+  for (size_t i = 0; i < measured.size(); ++i) {
+    const int r = measured[i];
+    const double s = spacing[static_cast<size_t>(r)];
+    bool stray = s > limit;
+    if (!stray && local_factor > 0.0) {
+      local.clear();
+      for (Eigen::Index j = 1; j < knn.indices.cols(); ++j) local.push_back(spacing[static_cast<size_t>(knn.indices(r, j))]);
+      std::nth_element(local.begin(), local.begin() + local.size() / 2, local.end());
+      stray = s > local_factor * local[local.size() / 2];
+    }
+    isolated[i] = stray;
+  }
+  return isolated;
+}
+
 FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options) {
   const auto t_start = Clock::now();
   FitResult result;
@@ -278,35 +318,24 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   const double s1 = seconds_since(t);
   // Points the table is measured on: those the planes keep.
   RowMatX3d kept;
+  std::vector<int> kept_rows;  // scan index of each kept point
   {
-    std::vector<int> idx;
-    idx.reserve(static_cast<size_t>(scan.size()));
+    kept_rows.reserve(static_cast<size_t>(scan.size()));
     for (int i = 0; i < scan.size(); ++i)
-      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
-    if (idx.empty()) throw ProcessingError("the clipping planes placed by the initial alignment keep no scan point");
-    kept.resize(static_cast<int>(idx.size()), 3);
-    for (size_t i = 0; i < idx.size(); ++i) kept.row(static_cast<int>(i)) = scan.P.row(idx[i]);
+      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) kept_rows.push_back(i);
+    if (kept_rows.empty()) throw ProcessingError("the clipping planes placed by the initial alignment keep no scan point");
+    kept.resize(static_cast<int>(kept_rows.size()), 3);
+    for (size_t i = 0; i < kept_rows.size(); ++i) kept.row(static_cast<int>(i)) = scan.P.row(kept_rows[i]);
   }
-  const RowMatX3d metric = even_subsample(kept, options.metric_points);
+  std::vector<int> metric_rows;  // row in kept of each measured point
+  const RowMatX3d metric = even_subsample(kept, options.metric_points, &metric_rows);
   result.metric_points = static_cast<int>(metric.rows());
+  for (int r : metric_rows) result.metric_indices.push_back(kept_rows[static_cast<size_t>(r)]);
   const PointIndex kept_index(kept);
-  std::vector<char> isolated(static_cast<size_t>(metric.rows()), 0);
-  if (options.isolation_neighbours > 0 && kept.rows() > options.isolation_neighbours) {
-    const KnnResult knn = kept_index.knn(metric, options.isolation_neighbours + 1);
-    std::vector<double> spacing(static_cast<size_t>(metric.rows()), 0.0);
-    for (Eigen::Index i = 0; i < metric.rows(); ++i) {
-      double sum = 0.0;
-      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
-      spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
-    }
-    std::vector<double> sorted = spacing;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double limit = options.isolation_factor * sorted[sorted.size() / 2];
-    for (size_t i = 0; i < spacing.size(); ++i) {
-      isolated[i] = spacing[i] > limit;
-      result.isolated_points += isolated[i];
-    }
-  }
+  const std::vector<char> isolated = isolated_points(kept, kept_index, metric_rows, options.isolation_neighbours,
+                                                    options.isolation_factor, options.isolation_local_factor);
+  for (char c : isolated) result.isolated_points += c;
+  result.metric_isolated = isolated;
   result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
 
   // ---- stage 2 ----

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "headforge/core/mesh.h"
+#include "headforge/core/point_index.h"
 #include "headforge/core/progress.h"
 #include "headforge/fit/global_fit.h"
 #include "headforge/fit/initial_alignment.h"
@@ -143,6 +144,11 @@ struct FitOptions {
   /// the rule of stage 1's splats (8 neighbours, 12 × the median spacing).
   int isolation_neighbours = 8;
   double isolation_factor = 12.0;
+  /// ... or that exceeds this multiple of the median spacing of their
+  /// neighbours (stage 1's outlier_spacing_factor: a stray point near the
+  /// surface, whose neighbours lie on the surface, much denser than it).
+  /// 0 disables the local test.
+  double isolation_local_factor = 3.0;
   Reporter* reporter = nullptr;
 };
 
@@ -176,11 +182,17 @@ struct FitResult {
   int points = 0;          ///< scan points given
   int metric_points = 0;   ///< points the table is measured on
   /// Of those, the isolated points (outliers by the data alone, whatever
-  /// the fit): the mean distance to their `isolation_neighbours` nearest
-  /// scan points exceeds `isolation_factor` × the median of that spacing.
+  /// the fit; the rule of stage 1's splats): the mean distance to their
+  /// `isolation_neighbours` nearest scan points exceeds `isolation_factor` ×
+  /// the median of that spacing, or `isolation_local_factor` × the median
+  /// spacing of those neighbours (isolated_points()).
   /// The table's inlier mean and maximum leave them out; mean and max include
   /// them.
   int isolated_points = 0;
+  /// The measured points as indices into the scan (metric_points of them)
+  /// and, per measured point, whether it is isolated.
+  std::vector<int> metric_indices;
+  std::vector<char> metric_isolated;
   /// Landmarks the landmark source found and the fit used, and the time it
   /// took (part of the initial alignment's time).
   int found_landmarks = 0;
@@ -190,6 +202,16 @@ struct FitResult {
 };
 
 FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options = {});
+
+/// The stage table's isolated points (FitResult::isolated_points), by the
+/// data alone: for each row of `points` listed in `measured`, whether the
+/// mean distance to its `neighbours` nearest points (its spacing) exceeds
+/// `factor` × the median spacing of the measured points, or `local_factor`
+/// × the median spacing of those neighbours (0: no local test). `index` is
+/// a PointIndex over `points`. Nothing is tested when neighbours ≤ 0 or
+/// there are too few points.
+std::vector<char> isolated_points(const RowMatX3d& points, const PointIndex& index, const std::vector<int>& measured,
+                                  int neighbours, double factor, double local_factor);
 
 /// The stage table as text (one row per stage).
 std::string format_stage_table(const FitResult& result);
