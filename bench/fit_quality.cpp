@@ -166,6 +166,27 @@ void dump_far_points(const Context& ctx, const std::string& name, const PointClo
     ++total[surface];
     flagged[surface] += r.metric_isolated[i];
   }
+  if (g_scan_truth) {
+    // Mean distance by what the points sample (all measured points, in scan units).
+    RowMatX3d Q(static_cast<Eigen::Index>(r.metric_indices.size()), 3);
+    for (size_t i = 0; i < r.metric_indices.size(); ++i) Q.row(static_cast<Eigen::Index>(i)) = cloud.P.row(r.metric_indices[i]);
+    const Eigen::VectorXd dq = MeshIndex(finest).closest_points(Q).distance;
+    double sum[3] = {}, big[3] = {};
+    int cnt[3] = {};
+    for (size_t i = 0; i < r.metric_indices.size(); ++i) {
+      const int sf = g_scan_truth->source_face[r.metric_indices[i]];
+      const int c = sf < 0 ? 0 : sf < skin_faces ? 1 : 2;
+      sum[c] += dq[static_cast<Eigen::Index>(i)];
+      big[c] += dq[static_cast<Eigen::Index>(i)] > 0.01 * r.diagonal;
+      ++cnt[c];
+    }
+    const char* what[] = {"outliers", "skin", "eyeball"};
+    std::cout << "  measured points by source (count, mean distance, share of the stage mean, beyond 1%):";
+    for (int c = 0; c < 3; ++c)
+      std::cout << "  " << what[c] << " " << cnt[c] << ", " << fmt(cnt[c] ? sum[c] / cnt[c] : 0.0, 3) << ", "
+                << fmt(sum[c] / static_cast<double>(Q.rows()), 3) << ", " << big[c];
+    std::cout << "\n";
+  }
   if (g_scan_truth)
     std::cout << "  isolated points: " << flagged[0] << " of the " << total[0] << " measured simulated outliers, "
               << flagged[1] << " of the " << total[1] << " measured surface samples\n";
@@ -444,7 +465,8 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
 nlohmann::json measured_json(const Measured& m) {
   nlohmann::json stages = nlohmann::json::array();
   for (const auto& s : m.stages)
-    stages.push_back({{"name", s.name}, {"mean_percent", s.mean_percent}, {"max_percent", s.max_percent},
+    stages.push_back({{"name", s.name}, {"mean", s.mean}, {"mean_percent", s.mean_percent}, {"max_percent", s.max_percent},
+                      {"inlier_mean_percent", s.inlier_mean_percent}, {"inlier_max_percent", s.inlier_max_percent},
                       {"seconds", s.seconds}});
   return {{"name", m.name},
           {"failure", m.failure},
@@ -590,6 +612,11 @@ int main(int argc, char** argv) {
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
       else if (key == "isolation_local") fo.isolation_local_factor = v;
+      else if (key == "detail_edge_ratio") fo.detail_edge_ratio = v;
+      else if (key == "detail_spike_ratio") fo.detail_spike_ratio = v;
+      else if (key == "detail_max_distance") fo.detail_max_distance = v;
+      else if (key == "detail_radius") fo.detail_radius_spacings = v;
+      else if (key == "control_details") fo.control_details = v != 0.0;
       else {
         std::cerr << "fit_quality: unknown option " << key << "\n";
         return 1;

@@ -54,41 +54,53 @@ fit::FitModel ict_model(const TriMesh& skin, const std::vector<int>& lm) {
 }
 
 // The stage table's isolated points on a plane sampled on a unit grid
-// (spacing: mean distance to the 8 nearest points = (4 + 4√2) / 8 ≈ 1.21),
-// with a patch sampled twice as sparsely and three stray points above it.
+// (spacing: mean distance to the 8 nearest points = (4 + 4√2) / 8 ≈ 1.21,
+// also the median), with a patch sampled twice as sparsely and stray points
+// above it.
 TEST(FitScan, IsolatedPointsAreStrayByTheGlobalOrTheLocalTest) {
   std::vector<Eigen::Vector3d> p;
   for (int i = 0; i < 60; ++i)
     for (int j = 0; j < 60; ++j)
-      if (i < 40 || (i % 2 == 0 && j % 2 == 0)) p.emplace_back(i, j, 0.0);  // rows 40..59: spacing 2
+      if (i < 40 || (i % 2 == 0 && j % 2 == 0)) p.emplace_back(i, j, 0.0);  // rows 40..59: spacing 2.4
   const int surface = static_cast<int>(p.size());
-  p.emplace_back(20.3, 20.6, 5.0);   // 5 units above dense data: spacing ≈ 5.2 < 12 × 1.21
+  p.emplace_back(20.3, 20.6, 8.0);   // 8 above dense data: spacing ≈ 8.1 = 6.7 × 1.21 (< 12 ×)
   p.emplace_back(30.3, 10.6, 40.0);  // far above: spacing ≈ 40 > 12 × 1.21
-  p.emplace_back(50.3, 30.6, 5.0);   // 5 units above the sparse patch: ≈ 5.6, its neighbours ≈ 2.4
+  p.emplace_back(50.3, 30.6, 5.0);   // 5 above the sparse patch: ≈ 5.6, its neighbours' 2.4
+  p.emplace_back(10.3, 30.6, 5.0);   // 5 above dense data: ≈ 5.2 = 4.3 × 1.21
   RowMatX3d P(static_cast<Eigen::Index>(p.size()), 3);
   for (size_t i = 0; i < p.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
   const PointIndex index(P);
   std::vector<int> all(p.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  auto flagged = [&](double local_factor) {
-    const std::vector<char> iso = fit::isolated_points(P, index, all, 8, 12.0, local_factor);
+  auto flagged = [&](double local_factor, double local_floor) {
+    const std::vector<char> iso = fit::isolated_points(P, index, all, 8, 12.0, local_factor, local_floor);
     std::vector<int> out;
     for (size_t i = 0; i < iso.size(); ++i)
       if (iso[i]) out.push_back(static_cast<int>(i));
     return out;
   };
   // Global test alone: only the far stray point (the near ones have
-  // neighbours on the surface 5 units away, under 12 × the median).
-  EXPECT_EQ(flagged(0.0), std::vector<int>({surface + 1}));
-  // With the local test (3 ×): the stray point above the dense data is 4.3 ×
-  // its neighbours' spacing, flagged; above the sparse patch 2.3 ×, not; the
-  // sparse patch itself (its points 2 × sparser than the rest, 1 × their
+  // neighbours on the surface under 12 × the median away).
+  EXPECT_EQ(flagged(0.0, 5.0), std::vector<int>({surface + 1}));
+  // With the local test (3 ×, above 5 × the median): the point 8 above the
+  // dense data (6.7 × its neighbours' spacing); not the one 5 above the
+  // sparse patch (2.3 ×), nor the one 5 above dense data (4.3 ×, under the
+  // floor); the sparse patch itself (2 × sparser than the rest, 1 × its
   // neighbours) and the plane's edges and corners (at most 1.5 × their
   // neighbours) stay.
-  EXPECT_EQ(flagged(3.0), std::vector<int>({surface, surface + 1}));
-  // A subset of rows is measured against the spacing of all the points.
-  const std::vector<char> sub = fit::isolated_points(P, index, {surface, 0}, 8, 12.0, 3.0);
-  EXPECT_EQ(sub, std::vector<char>({1, 0}));
+  EXPECT_EQ(flagged(3.0, 5.0), std::vector<int>({surface, surface + 1}));
+  // Without the floor the point 5 above dense data goes too.
+  EXPECT_EQ(flagged(3.0, 0.0), std::vector<int>({surface, surface + 1, surface + 3}));
+  // A subset of rows (every third surface point and the stray ones) is
+  // measured against the spacing of all the points.
+  std::vector<int> some;
+  for (int i = 0; i < surface; i += 3) some.push_back(i);
+  for (int i = surface; i < surface + 4; ++i) some.push_back(i);
+  const std::vector<char> sub = fit::isolated_points(P, index, some, 8, 12.0, 3.0, 5.0);
+  std::vector<int> sub_flagged;
+  for (size_t i = 0; i < sub.size(); ++i)
+    if (sub[i]) sub_flagged.push_back(some[i]);
+  EXPECT_EQ(sub_flagged, std::vector<int>({surface, surface + 1}));
 }
 
 TEST(FitScan, IctIdentityInMillimetresAndRotated) {
@@ -129,8 +141,8 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   for (size_t i = 1; i < r.stages.size(); ++i) EXPECT_LE(r.stages[i].mean, 1.05 * r.stages[i - 1].mean) << i;
   // The isolated points are the uniform outliers (source face −1), by the
   // data alone: none of the surface samples, most outliers (those left lie
-  // within a few spacings of the surface). Measured with 60,000 points: 191
-  // of the 218 measured outliers (88%), 125 (57%) with the global test
+  // within a few spacings of the surface). Measured with 60,000 points: 173
+  // of the 218 measured outliers (79%), 125 (57%) with the global test
   // alone; the bound leaves room for other seeds (the sanitizer run's
   // 10,000 points are not checked: 50 outliers make a coarse fraction).
   int outliers = 0, outliers_isolated = 0, surface_isolated = 0;
@@ -142,7 +154,7 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   std::cout << "isolated: " << outliers_isolated << " of " << outliers << " outliers, " << surface_isolated
             << " surface samples\n";
   EXPECT_EQ(surface_isolated, 0);
-  if (!test::sanitized_build()) EXPECT_GE(outliers_isolated, 0.75 * outliers);
+  if (!test::sanitized_build()) EXPECT_GE(outliers_isolated, 0.7 * outliers);
   // Global fitting reaches near the noise floor: σ = 0.1% of the diagonal
   // per axis puts points σ·√(2/π) ≈ 0.08% from the true surface on average.
   EXPECT_LT(r.stages[2].mean_percent, 0.15);

@@ -167,35 +167,48 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
 }  // namespace
 
 std::vector<char> isolated_points(const RowMatX3d& points, const PointIndex& index, const std::vector<int>& measured,
-                                  int neighbours, double factor, double local_factor) {
+                                  int neighbours, double factor, double local_factor, double local_floor) {
   std::vector<char> isolated(measured.size(), 0);
   if (neighbours <= 0 || points.rows() <= neighbours || measured.empty()) return isolated;
-  // Spacing of every point (the local test compares a measured point's
-  // spacing with its neighbours' own).
-  const KnnResult knn = index.knn(points, neighbours + 1);
-  std::vector<double> spacing(static_cast<size_t>(points.rows()), 0.0);
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    double sum = 0.0;
-    for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
-    spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
-  }
-  std::vector<double> sorted;
-  sorted.reserve(measured.size());
-  for (int r : measured) sorted.push_back(spacing[static_cast<size_t>(r)]);
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double limit = factor * sorted[sorted.size() / 2];
-  std::vector<double> local;
-  for (size_t i = 0; i < measured.size(); ++i) {
-    const int r = measured[i];
-    const double s = spacing[static_cast<size_t>(r)];
-    bool stray = s > limit;
-    if (!stray && local_factor > 0.0) {
-      local.clear();
-      for (Eigen::Index j = 1; j < knn.indices.cols(); ++j) local.push_back(spacing[static_cast<size_t>(knn.indices(r, j))]);
-      std::nth_element(local.begin(), local.begin() + local.size() / 2, local.end());
-      stray = s > local_factor * local[local.size() / 2];
+  // Mean distance of each query to its neighbours (the nearest hit, the
+  // point itself, left out).
+  auto spacing_of = [&](const std::vector<int>& rows, KnnResult& knn) {
+    RowMatX3d Q(static_cast<Eigen::Index>(rows.size()), 3);
+    for (size_t i = 0; i < rows.size(); ++i) Q.row(static_cast<Eigen::Index>(i)) = points.row(rows[i]);
+    knn = index.knn(Q, neighbours + 1);
+    std::vector<double> sp(rows.size(), 0.0);
+    for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i) {
+      double sum = 0.0;
+      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+      sp[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
     }
-    isolated[i] = stray;
+    return sp;
+  };
+  KnnResult knn;
+  const std::vector<double> spacing = spacing_of(measured, knn);
+  std::vector<double> sorted = spacing;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  // The local test only for the points above the floor: their neighbours'
+  // own spacing.
+  std::vector<size_t> candidates;
+  std::vector<int> around;
+  for (size_t i = 0; i < measured.size(); ++i) {
+    isolated[i] = spacing[i] > factor * median;
+    if (isolated[i] || !(local_factor > 0.0) || !(spacing[i] > local_floor * median)) continue;
+    candidates.push_back(i);
+    for (Eigen::Index j = 1; j < knn.indices.cols(); ++j) around.push_back(knn.indices(static_cast<Eigen::Index>(i), j));
+  }
+  if (candidates.empty()) return isolated;
+  KnnResult knn_around;
+  const std::vector<double> around_spacing = spacing_of(around, knn_around);
+  const size_t per = static_cast<size_t>(knn.indices.cols() - 1);
+  std::vector<double> local(per);
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    std::copy(around_spacing.begin() + static_cast<std::ptrdiff_t>(c * per),
+              around_spacing.begin() + static_cast<std::ptrdiff_t>((c + 1) * per), local.begin());
+    std::nth_element(local.begin(), local.begin() + local.size() / 2, local.end());
+    isolated[candidates[c]] = spacing[candidates[c]] > local_factor * local[local.size() / 2];
   }
   return isolated;
 }
@@ -333,7 +346,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   for (int r : metric_rows) result.metric_indices.push_back(kept_rows[static_cast<size_t>(r)]);
   const PointIndex kept_index(kept);
   const std::vector<char> isolated = isolated_points(kept, kept_index, metric_rows, options.isolation_neighbours,
-                                                    options.isolation_factor, options.isolation_local_factor);
+                                                    options.isolation_factor, options.isolation_local_factor,
+                                                    options.isolation_local_floor);
   for (char c : isolated) result.isolated_points += c;
   result.metric_isolated = isolated;
   result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
@@ -406,6 +420,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     // bump at each of them.
     ho.level0_details = options.control_details.value_or(options.scan_faces.rows() > 0);
     ho.reporter = options.reporter;
+    ho.max_detail_edge_ratio = options.detail_edge_ratio;
+    ho.detail_spike_ratio = options.detail_spike_ratio;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     // The build already holds the finest level: no second evaluation of the hierarchy.
     TriMesh finest;

@@ -132,6 +132,10 @@ struct FitOptions {
   /// diagonal, cylinder radius as a multiple of the median point spacing.
   double detail_max_distance = 0.02;
   double detail_radius_spacings = 1.5;
+  /// The hierarchy's detail filters (subdiv::HierarchyOptions::max_detail_edge_ratio
+  /// and detail_spike_ratio).
+  double detail_edge_ratio = 0.5;
+  double detail_spike_ratio = 0.25;
   /// Triangles over the scan's points when the scan is a mesh (e.g. read
   /// with io::read_geometry): the hierarchy's details then come from the
   /// surface itself (subdiv/surface_target.h: ray along each normal line)
@@ -146,9 +150,14 @@ struct FitOptions {
   double isolation_factor = 12.0;
   /// ... or that exceeds this multiple of the median spacing of their
   /// neighbours (stage 1's outlier_spacing_factor: a stray point near the
-  /// surface, whose neighbours lie on the surface, much denser than it).
-  /// 0 disables the local test.
+  /// surface, whose neighbours lie on the surface, much denser than it)
+  /// and `isolation_local_floor` × the median spacing of all measured
+  /// points (a point closer than that to the surface is no outlier worth
+  /// the name: on the CGAL mannequin, a mesh whose vertex density changes
+  /// abruptly, the local test alone flags 50 of its 12,977 vertices, all
+  /// within 4.5 × the median spacing). 0 disables the local test.
   double isolation_local_factor = 3.0;
+  double isolation_local_floor = 5.0;
   Reporter* reporter = nullptr;
 };
 
@@ -185,7 +194,8 @@ struct FitResult {
   /// the fit; the rule of stage 1's splats): the mean distance to their
   /// `isolation_neighbours` nearest scan points exceeds `isolation_factor` ×
   /// the median of that spacing, or `isolation_local_factor` × the median
-  /// spacing of those neighbours (isolated_points()).
+  /// spacing of those neighbours and `isolation_local_floor` × the median
+  /// (isolated_points()).
   /// The table's inlier mean and maximum leave them out; mean and max include
   /// them.
   int isolated_points = 0;
@@ -206,12 +216,13 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
 /// The stage table's isolated points (FitResult::isolated_points), by the
 /// data alone: for each row of `points` listed in `measured`, whether the
 /// mean distance to its `neighbours` nearest points (its spacing) exceeds
-/// `factor` × the median spacing of the measured points, or `local_factor`
-/// × the median spacing of those neighbours (0: no local test). `index` is
-/// a PointIndex over `points`. Nothing is tested when neighbours ≤ 0 or
+/// `factor` × the median spacing m of the measured points, or both
+/// `local_factor` × the median spacing of those neighbours and
+/// `local_floor` × m (local_factor 0: no local test). `index` is a
+/// PointIndex over `points`. Nothing is tested when neighbours ≤ 0 or
 /// there are too few points.
 std::vector<char> isolated_points(const RowMatX3d& points, const PointIndex& index, const std::vector<int>& measured,
-                                  int neighbours, double factor, double local_factor);
+                                  int neighbours, double factor, double local_factor, double local_floor);
 
 /// The stage table as text (one row per stage).
 std::string format_stage_table(const FitResult& result);
