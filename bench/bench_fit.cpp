@@ -25,6 +25,7 @@
 #include "headforge/fit/generic_model.h"
 #include "headforge/generic/annotate.h"
 #include "headforge/generic/generic_head.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/subdiv/hierarchy.h"
 
@@ -37,21 +38,6 @@ std::optional<std::filesystem::path> ict_dir() {
   d = headforge::core::shared_data_dir() / "ict";
   if (!std::filesystem::exists(d / "generic_neutral_mesh.obj")) return std::nullopt;
   return d;
-}
-
-TriMesh skin(const std::filesystem::path& obj) {
-  io::ReadOptions ro;
-  ro.read_materials = false;
-  const TriMesh full = io::read_mesh(obj, ro);
-  constexpr int nv = 11248;
-  TriMesh s;
-  s.V = full.V.topRows(nv);
-  std::vector<int> keep;
-  for (int f = 0; f < full.num_faces(); ++f)
-    if (full.F.row(f).maxCoeff() < nv) keep.push_back(f);
-  s.F.resize(static_cast<int>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) s.F.row(static_cast<int>(i)) = full.F.row(keep[i]);
-  return s;
 }
 
 // Area-weighted samples, Gaussian noise 0.1% of the diagonal, 0.5% outliers,
@@ -95,8 +81,8 @@ const Case* ict_case() {
     const auto dir = ict_dir();
     if (!dir) return std::nullopt;
     Case k;
-    k.model.control = skin(*dir / "generic_neutral_mesh.obj");
-    const TriMesh identity = skin(*dir / "identity005.obj");
+    k.model.control = generic::read_ict_skin(*dir / "generic_neutral_mesh.obj");
+    const TriMesh identity = generic::read_ict_skin(*dir / "identity005.obj");
     std::ifstream in(*dir / "vertex_indices.json");
     k.landmarks = nlohmann::json::parse(in).at("idx_to_landmark_verts").get<std::vector<int>>();
     // The neck plane 1 cm below the menton, as the generic head's annotations place it.

@@ -61,6 +61,7 @@
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/core/point_index.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/scansim/scan_sim.h"
 #include "headforge/subdiv/butterfly.h"
@@ -96,15 +97,7 @@ std::unique_ptr<hf::TriMesh> load_skin() {
     std::fprintf(stderr, "notice: %s not found; skin benchmarks are skipped\n", path.string().c_str());
     return nullptr;
   }
-  const hf::TriMesh full = hf::io::read_mesh(path);
-  const int nv = 11248;
-  auto skin = std::make_unique<hf::TriMesh>();
-  skin->V = full.V.topRows(nv);
-  std::vector<int> keep;
-  for (int f = 0; f < full.num_faces(); ++f)
-    if (full.F.row(f).maxCoeff() < nv) keep.push_back(f);
-  skin->F.resize(static_cast<int>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) skin->F.row(static_cast<int>(i)) = full.F.row(keep[i]);
+  auto skin = std::make_unique<hf::TriMesh>(hf::generic::read_ict_skin(path));
   std::fprintf(stderr, "skin: %d V, %d T\n", skin->num_vertices(), skin->num_faces());
   return skin;
 }

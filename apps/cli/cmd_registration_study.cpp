@@ -20,6 +20,7 @@
 #include "headforge/align/registration_study.h"
 #include "headforge/viz/chart.h"
 #include "headforge/core/build_paths.h"
+#include "headforge/generic/ict_source.h"
 
 namespace headforge::cli {
 
@@ -34,18 +35,6 @@ struct StudyArgs {
   unsigned long long seed = 1;
 };
 
-/// The vertices 0..n-1 of a mesh and the faces that use only them.
-TriMesh leading_vertices(const TriMesh& m, int n) {
-  TriMesh out;
-  out.V = m.V.topRows(n);
-  std::vector<int> keep;
-  for (int f = 0; f < m.num_faces(); ++f)
-    if (m.F.row(f).maxCoeff() < n) keep.push_back(f);
-  out.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) out.F.row(static_cast<Eigen::Index>(i)) = m.F.row(keep[i]);
-  return out;
-}
-
 fs::path default_data_dir() {
   return core::shared_data_dir();
 }
@@ -53,14 +42,14 @@ fs::path default_data_dir() {
 /// An ICT head's skin (vertices 0..11247: face, head and neck) with its 68
 /// landmark vertices as the pool.
 align::StudySurface ict_surface(const fs::path& obj, const std::vector<int>& landmark_vertices, const std::string& name) {
-  constexpr int kSkinVertices = 11248;
+  constexpr int kSkinVertices = generic::kIctSkinEnd;
   const TriMesh full = io::read_mesh(obj);
   if (full.num_vertices() < kSkinVertices)
     throw InvalidInput(io::display_name(obj) + " has " + std::to_string(full.num_vertices()) +
                        " vertices; the ICT topology has 26719");
   align::StudySurface s;
   s.name = name;
-  s.mesh = leading_vertices(full, kSkinVertices);
+  s.mesh = generic::ict_skin(full);
   s.landmark_pool.resize(static_cast<Eigen::Index>(landmark_vertices.size()), 3);
   for (size_t i = 0; i < landmark_vertices.size(); ++i) {
     if (landmark_vertices[i] < 0 || landmark_vertices[i] >= kSkinVertices)

@@ -1,7 +1,8 @@
 #pragma once
-// Fixtures of the fitting tests: the ICT skin (generic stand-in and
-// identities), a simple range-scan imitation (area-weighted samples with
-// Gaussian noise, outliers and scanner holes), and known placements.
+// Fixtures of the fitting tests: a simple range-scan imitation (area-weighted
+// samples with Gaussian noise, outliers and scanner holes) and known
+// placements. The ICT skin (generic stand-in and identities, in ICT cm) is
+// generic::read_ict_skin.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
@@ -9,27 +10,11 @@
 
 #include "headforge/align/registration.h"
 #include "headforge/core/geometry.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/io/mesh_io.h"
 #include "helpers.h"
 
 namespace headforge::test {
-
-/// Vertices 0..11247 of an ICT mesh (face, head and neck: the skin) and the
-/// triangles that use only them. Units cm, +Y up, face toward +Z.
-inline TriMesh ict_skin(const std::filesystem::path& obj) {
-  io::ReadOptions ro;
-  ro.read_materials = false;
-  const TriMesh full = io::read_mesh(obj, ro);
-  constexpr int nv = 11248;
-  TriMesh skin;
-  skin.V = full.V.topRows(nv);
-  std::vector<int> keep;
-  for (int f = 0; f < full.num_faces(); ++f)
-    if (full.F.row(f).maxCoeff() < nv) keep.push_back(f);
-  skin.F.resize(static_cast<int>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) skin.F.row(static_cast<int>(i)) = full.F.row(keep[i]);
-  return skin;
-}
 
 /// Which kinds of missing data the imitation scanner has.
 struct ScanImitation {

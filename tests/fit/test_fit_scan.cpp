@@ -56,8 +56,8 @@ fit::FitModel ict_model(const TriMesh& skin, const std::vector<int>& lm) {
 TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
   const std::filesystem::path dir = obj.parent_path();
-  const TriMesh generic = test::ict_skin(obj);
-  const TriMesh identity = test::ict_skin(dir / "identity007.obj");
+  const TriMesh generic = generic::read_ict_skin(obj);
+  const TriMesh identity = generic::read_ict_skin(dir / "identity007.obj");
   const std::vector<int> lm = ict_landmark_vertices(dir);
   ASSERT_EQ(lm.size(), 68u);
   const fit::FitModel model = ict_model(generic, lm);

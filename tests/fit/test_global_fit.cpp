@@ -173,8 +173,8 @@ TEST(GlobalFit, RejectsBadInput) {
 // that identity with noise, outliers and holes.
 TEST(GlobalFit, IctSkinReachesAnotherIdentity) {
   HEADFORGE_REQUIRE_DATA(dir, "ict/generic_neutral_mesh.obj");
-  const TriMesh generic = test::ict_skin(dir);
-  const TriMesh identity = test::ict_skin(dir.parent_path() / "identity007.obj");
+  const TriMesh generic = generic::read_ict_skin(dir);
+  const TriMesh identity = generic::read_ict_skin(dir.parent_path() / "identity007.obj");
   test::ScanImitation s;
   s.points = test::sanitized_build() ? 10000 : 100000;  // the noise is 0.1% of the diagonal
   const PointCloud scan = test::imitate_scan(identity, s);

@@ -164,8 +164,8 @@ struct IctCase {
 const IctCase& ict_case(const std::filesystem::path& dir) {
   static IctCase c = [&] {
     IctCase k;
-    k.generic = test::ict_skin(dir / "generic_neutral_mesh.obj");
-    k.identity = test::ict_skin(dir / "identity007.obj");
+    k.generic = generic::read_ict_skin(dir / "generic_neutral_mesh.obj");
+    k.identity = generic::read_ict_skin(dir / "identity007.obj");
     test::ScanImitation s;
     s.points = test::sanitized_build() ? 10000 : 60000;
     k.scan0 = test::imitate_scan(k.identity, s);
@@ -284,7 +284,7 @@ struct RealScan {
 };
 
 void align_real_scan(const RealScan& s, const std::filesystem::path& generic_obj) {
-  const TriMesh generic = test::ict_skin(generic_obj);
+  const TriMesh generic = generic::read_ict_skin(generic_obj);
   const PointCloud scan = io::read_point_cloud(s.path);
   fit::SilhouetteAlignOptions o;
   o.clip_planes = ict_neck_plane();

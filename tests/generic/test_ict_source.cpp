@@ -39,6 +39,25 @@ TEST(IctSource, SkinEyeballsLandmarks) {
   EXPECT_LT(head.eyeballs.V.col(0).minCoeff(), -20.0);
 }
 
+TEST(IctSource, SkinInIctUnits) {
+  HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
+  const TriMesh skin = read_ict_skin(obj);
+  const IctHead head = load_ict_head(obj.parent_path());
+  // The same part as the head's skin: same vertices, same faces in the same
+  // order (22,288 triangles: the count the subdivision tests check), in cm.
+  ASSERT_EQ(skin.num_vertices(), kIctSkinEnd);
+  EXPECT_EQ(skin.num_faces(), 22288);
+  ASSERT_EQ(skin.F.rows(), head.skin.F.rows());
+  EXPECT_TRUE(skin.F == head.skin.F);
+  // The head's skin is the file's value times 10, the same product as here:
+  // no difference at all.
+  EXPECT_EQ((skin.V * kIctToMillimetres - head.skin.V).cwiseAbs().maxCoeff(), 0.0);
+  // Fewer vertices than the skin: not an ICT mesh.
+  TriMesh small;
+  small.V = skin.V.topRows(100);
+  EXPECT_THROW(ict_skin(small), InvalidInput);
+}
+
 TEST(IctSource, RejectsMissingAndMalformedInput) {
   headforge::test::TempDir dir;
   EXPECT_THROW(load_ict_head(dir.path()), IoError);

@@ -10,6 +10,7 @@
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/subdiv/butterfly.h"
 #include "subdiv/fixtures.h"
@@ -496,15 +497,7 @@ TEST(ButterflyVsOpenMesh, IctSkinIncludingItsBoundary) {
   // The real head surface the project mostly runs on: open (212 boundary
   // edges), irregular valences. Built from our double arrays directly.
   HEADFORGE_REQUIRE_DATA(path, "ict/generic_neutral_mesh.obj");
-  const TriMesh full = io::read_mesh(path);
-  const int nv = 11248;
-  TriMesh skin;
-  skin.V = full.V.topRows(nv);
-  std::vector<int> keep;
-  for (int f = 0; f < full.num_faces(); ++f)
-    if (full.F.row(f).maxCoeff() < nv) keep.push_back(f);
-  skin.F.resize(static_cast<int>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) skin.F.row(static_cast<int>(i)) = full.F.row(keep[i]);
+  const TriMesh skin = generic::read_ict_skin(path);
   ASSERT_EQ(skin.num_faces(), 22288);
   expect_matches_openmesh(skin, test::sanitized_build() ? 2 : 3, 1e-10);
 }

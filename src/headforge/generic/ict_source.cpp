@@ -35,6 +35,13 @@ TriMesh extract_part(const TriMesh& mesh, int begin, int end, double scale) {
   return part;
 }
 
+TriMesh read_ict_obj(const std::filesystem::path& obj) {
+  if (!std::filesystem::is_regular_file(obj)) throw IoError("ICT mesh not found: " + obj.string());
+  io::ReadOptions read;
+  read.read_materials = false;
+  return io::read_mesh(obj, read);
+}
+
 }  // namespace
 
 std::vector<int> read_ict_landmarks68(const std::filesystem::path& path) {
@@ -59,6 +66,22 @@ std::vector<int> read_ict_landmarks68(const std::filesystem::path& path) {
     throw InvalidInput(path.string() + ": idx_to_landmark_verts has " + std::to_string(out.size()) +
                        " entries, expected 68");
   return out;
+}
+
+TriMesh ict_skin(const TriMesh& mesh) {
+  if (mesh.num_vertices() < kIctSkinEnd)
+    throw InvalidInput("ICT mesh has " + std::to_string(mesh.num_vertices()) + " vertices, expected at least " +
+                       std::to_string(kIctSkinEnd) + " (the ICT skin)");
+  return extract_part(mesh, kIctSkinBegin, kIctSkinEnd, 1.0);
+}
+
+TriMesh read_ict_skin(const std::filesystem::path& obj) {
+  const TriMesh mesh = read_ict_obj(obj);
+  try {
+    return ict_skin(mesh);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(obj.string() + ": " + e.what());
+  }
 }
 
 IctHead ict_head_from_mesh(const TriMesh& mesh, std::vector<int> landmarks68) {
@@ -98,17 +121,6 @@ IctHead load_ict_head(const std::filesystem::path& ict_dir) {
   head.source = ict_dir;
   return head;
 }
-
-namespace {
-
-TriMesh read_ict_obj(const std::filesystem::path& obj) {
-  if (!std::filesystem::is_regular_file(obj)) throw IoError("ICT mesh not found: " + obj.string());
-  io::ReadOptions read;
-  read.read_materials = false;
-  return io::read_mesh(obj, read);
-}
-
-}  // namespace
 
 IctHead ict_identity_mix(const std::filesystem::path& ict_dir, const std::vector<double>& weights) {
   const std::filesystem::path neutral_obj = ict_dir / "generic_neutral_mesh.obj";

@@ -57,6 +57,19 @@ IctHead load_ict_head(const std::filesystem::path& ict_dir);
 /// fewer than 24,591 vertices or a landmark is not a skin vertex.
 IctHead ict_head_from_mesh(const TriMesh& ict_topology_mesh_cm, std::vector<int> landmarks68);
 
+/// The skin of an ICT-topology mesh in the mesh's own units (ICT: cm, not
+/// converted): vertices 0..11247 with the same indices, and the faces whose
+/// corners are all skin vertices, in the mesh's face order (4 boundary loops:
+/// 2 eyes, mouth, neck). Throws InvalidInput when the mesh has fewer than
+/// 11,248 vertices.
+TriMesh ict_skin(const TriMesh& ict_topology_mesh);
+
+/// Reads an ICT-topology mesh (generic_neutral_mesh.obj, identityNNN.obj, …;
+/// materials not read) and returns its skin as ict_skin does, in ICT units.
+/// Throws IoError when the file cannot be read, InvalidInput as ict_skin
+/// (naming the file).
+TriMesh read_ict_skin(const std::filesystem::path& obj);
+
 /// Reads idx_to_landmark_verts from an ICT vertex_indices.json file.
 /// Throws IoError / InvalidInput (naming the file).
 std::vector<int> read_ict_landmarks68(const std::filesystem::path& vertex_indices_json);
