@@ -12,8 +12,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 
@@ -83,8 +81,7 @@ const Case* ict_case() {
     Case k;
     k.model.control = generic::read_ict_skin(*dir / "generic_neutral_mesh.obj");
     const TriMesh identity = generic::read_ict_skin(*dir / "identity005.obj");
-    std::ifstream in(*dir / "vertex_indices.json");
-    k.landmarks = nlohmann::json::parse(in).at("idx_to_landmark_verts").get<std::vector<int>>();
+    k.landmarks = generic::read_ict_landmarks68(*dir / "vertex_indices.json");
     // The neck plane 1 cm below the menton, as the generic head's annotations place it.
     k.model.clip_planes = {fit::ClipPlane(0, 1, 0, 8.57)};
     auto box_around = [&](const std::string& name, int first, int last, double pad) {

@@ -226,8 +226,7 @@ void register_registration_study_command(CLI::App& app, CliContext& ctx) {
           if (!fs::exists(p))
             throw InvalidInput("the shared data file " + io::display_name(p) +
                                " is missing; give --data DIR or study your own surface with --mesh");
-        const nlohmann::json idx = nlohmann::json::parse(io::read_file_bytes(ict / "vertex_indices.json"));
-        const std::vector<int> lm = idx.at("idx_to_landmark_verts").get<std::vector<int>>();
+        const std::vector<int> lm = generic::read_ict_landmarks68(ict / "vertex_indices.json");
         surfaces.push_back(ict_surface(ict / "generic_neutral_mesh.obj", lm, "ict-neutral"));
         surfaces.push_back(ict_surface(ict / "identity005.obj", lm, "ict-identity005"));
         align::StudySurface s;

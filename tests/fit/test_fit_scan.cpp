@@ -1,9 +1,7 @@
 // The whole scan fit on an ICT head: stage table, landmarks, correspondence.
 #include <gtest/gtest.h>
 
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "fit/fit_fixtures.h"
 #include "headforge/core/errors.h"
@@ -11,12 +9,6 @@
 
 namespace headforge {
 namespace {
-
-std::vector<int> ict_landmark_vertices(const std::filesystem::path& dir) {
-  std::ifstream in(dir / "vertex_indices.json");
-  const nlohmann::json j = nlohmann::json::parse(in);
-  return j.at("idx_to_landmark_verts").get<std::vector<int>>();
-}
 
 // The ICT skin as a fit model: neck plane, nose and mouth boxes around
 // their landmarks (68-point order: nose 27–35, mouth 48–67), the 68
@@ -58,7 +50,7 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   const std::filesystem::path dir = obj.parent_path();
   const TriMesh generic = generic::read_ict_skin(obj);
   const TriMesh identity = generic::read_ict_skin(dir / "identity007.obj");
-  const std::vector<int> lm = ict_landmark_vertices(dir);
+  const std::vector<int> lm = generic::read_ict_landmarks68(dir / "vertex_indices.json");
   ASSERT_EQ(lm.size(), 68u);
   const fit::FitModel model = ict_model(generic, lm);
   ASSERT_EQ(model.landmarks.size(), 68u);
