@@ -223,18 +223,10 @@ class BinarySource {
       : base_(reinterpret_cast<const unsigned char*>(data.data())), size_(data.size()), pos_(h.data_offset),
         swap_(h.format == Format::BinaryBE), name_(name) {}
   double scalar(Type t) {
-    const unsigned char* p = take(type_size(t));
-    switch (t) {
-      case Type::I8: return static_cast<std::int8_t>(p[0]);
-      case Type::U8: return p[0];
-      case Type::I16: return load<std::int16_t>(p);
-      case Type::U16: return load<std::uint16_t>(p);
-      case Type::I32: return load<std::int32_t>(p);
-      case Type::U32: return load<std::uint32_t>(p);
-      case Type::F32: return load<float>(p);
-      case Type::F64: return load<double>(p);
-    }
-    return 0;
+    if (t == Type::F32) return load<float>(take(type_size(t)));
+    if (t == Type::F64) return load<double>(take(type_size(t)));
+    // Integers of up to 32 bits are exact in a double.
+    return static_cast<double>(integer(t));
   }
   std::int64_t integer(Type t) {
     const unsigned char* p = take(type_size(t));
