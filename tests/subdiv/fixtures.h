@@ -228,19 +228,26 @@ inline bool triangles_intersect(const std::array<Eigen::Vector3d, 3>& A, const s
 }
 
 /// Number of pairs of triangles that share no vertex and intersect.
-/// Child faces of level i+1 (face 4f+k is a child of face f) whose normal
-/// points against their parent's: 0 means subdivision step i flipped nothing.
-inline int count_flipped_children(const subdiv::ButterflySubdivider& s, int i, const RowMatX3d& coarse_V,
-                                  const RowMatX3d& fine_V) {
+/// Per child face of level i+1 (face 4f+k is a child of face f), the cosine
+/// between its unit normal and its parent's.
+inline Eigen::VectorXd child_parent_normal_cosines(const subdiv::ButterflySubdivider& s, int i,
+                                                   const RowMatX3d& coarse_V, const RowMatX3d& fine_V) {
   TriMesh coarse{}, fine{};
   coarse.V = coarse_V;
   coarse.F = s.faces(i);
   fine.V = fine_V;
   fine.F = s.faces(i + 1);
   const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
-  int flips = 0;
-  for (int f = 0; f < fine.num_faces(); ++f) flips += nf.row(f).dot(nc.row(f / 4)) <= 0.0;
-  return flips;
+  Eigen::VectorXd cosines(fine.num_faces());
+  for (int f = 0; f < fine.num_faces(); ++f) cosines[f] = nf.row(f).dot(nc.row(f / 4));
+  return cosines;
+}
+
+/// Child faces of level i+1 whose normal points against their parent's: 0
+/// means subdivision step i flipped nothing.
+inline int count_flipped_children(const subdiv::ButterflySubdivider& s, int i, const RowMatX3d& coarse_V,
+                                  const RowMatX3d& fine_V) {
+  return static_cast<int>((child_parent_normal_cosines(s, i, coarse_V, fine_V).array() <= 0.0).count());
 }
 
 inline int count_self_intersections(const TriMesh& m) {

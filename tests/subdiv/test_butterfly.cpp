@@ -158,15 +158,11 @@ TEST(Butterfly, IcosahedronConvergesWithoutFlipsOrSelfIntersections) {
   for (int i = 0; i < 4; ++i) {
     RowMatX3d next;
     s.step(i, V, next);
-    TriMesh coarse{}, fine{};
-    coarse.V = V;
-    coarse.F = s.faces(i);
+    const double min_cosine = test::child_parent_normal_cosines(s, i, V, next).minCoeff();
+    EXPECT_GT(min_cosine, 0.5) << "a child face turned against its parent at level " << i + 1;
+    TriMesh fine{};
     fine.V = next;
     fine.F = s.faces(i + 1);
-    const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
-    double min_dot = 1.0;
-    for (int f = 0; f < fine.num_faces(); ++f) min_dot = std::min(min_dot, nf.row(f).dot(nc.row(f / 4)));
-    EXPECT_GT(min_dot, 0.5) << "a child face turned against its parent at level " << i + 1;
     EXPECT_EQ(count_self_intersections(fine), 0) << "level " << i + 1;
     // Convergence: new vertices move off their parent edge's midpoint by an
     // amount that shrinks geometrically (about 1/4 per level on smooth parts).
