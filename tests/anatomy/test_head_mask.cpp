@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "anatomy/fixtures.h"
 #include "headforge/anatomy/marching_cubes.h"
 #include "headforge/core/errors.h"
 #include "helpers.h"
@@ -16,12 +17,8 @@ namespace {
 // to the outside by a 5 mm channel along −y (a nostril), lying on a 2 mm
 // thick slab at y = 60..62 mm that runs to the volume's borders (a table).
 Volume ball_on_a_slab(double spacing) {
-  Volume v;
-  const int n = static_cast<int>(std::ceil(170.0 / spacing));
-  v.dims = {n, n, n};
-  v.spacing = Eigen::Vector3d::Constant(spacing);
-  v.origin = Eigen::Vector3d::Constant(-0.5 * spacing * (n - 1));
-  v.data.resize(v.num_voxels());
+  Volume v = test::centred_cube(170.0, spacing);
+  const int n = v.dims[0];
   for (int k = 0; k < n; ++k)
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {

@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "anatomy/fixtures.h"
 #include "headforge/core/errors.h"
 #include "helpers.h"
 
@@ -97,12 +98,8 @@ struct Layer {
 /// these 60–80 mm radii) and sampled at voxel centres `h` mm apart.
 /// `noise` adds Gaussian noise of that SD everywhere (fixed seed).
 Volume layered_head(double h, double blur, const std::vector<Layer>& layers, double noise = 0.0) {
-  Volume v;
-  const int n = static_cast<int>(std::ceil(172.0 / h));
-  v.dims = {n, n, n};
-  v.spacing = Eigen::Vector3d::Constant(h);
-  v.origin = Eigen::Vector3d::Constant(-0.5 * h * (n - 1));
-  v.data.resize(v.num_voxels());
+  Volume v = test::centred_cube(172.0, h);
+  const int n = v.dims[0];
   std::mt19937 rng(7);
   std::normal_distribution<double> gauss(0.0, noise > 0 ? noise : 1.0);
   // The blurred profile tabulated every 0.005 mm (linear interpolation in
