@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "command_line.h"
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
@@ -68,13 +69,7 @@ int main(int argc, char** argv) {
   std::string offsets_in, offsets_out;  // offsets table to use instead of the built-in one; where --calibrate writes it
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << a << " needs a value\n";
-        std::exit(1);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::option_value(argc, argv, i); };
     if (a == "--ict") ict = next();
     else if (a == "--heads") heads = std::stoi(next());
     else if (a == "--points") points = std::stoi(next());
