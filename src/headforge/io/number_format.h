@@ -28,4 +28,30 @@ inline int color_channel_to_byte(double c) {
   return static_cast<int>(std::lround(c * 255.0));
 }
 
+/// Appends the three values of row i of M, each after a space: " x y z".
+template <class Matrix>
+inline void append_row3(std::string& out, const Matrix& M, int i) {
+  for (int k = 0; k < 3; ++k) {
+    out += ' ';
+    append_double(out, M(i, k));
+  }
+}
+
+/// One point of a text vertex list (OFF, XYZ): "x y z", then " nx ny nz"
+/// when `N` is given and the colour as bytes " r g b" when `C` is given.
+template <class Matrix>
+inline void append_point_row(std::string& out, const Matrix& P, const Matrix* N, const Matrix* C, int i) {
+  append_double(out, P(i, 0));
+  for (int k = 1; k < 3; ++k) {
+    out += ' ';
+    append_double(out, P(i, k));
+  }
+  if (N) append_row3(out, *N, i);
+  if (C)
+    for (int k = 0; k < 3; ++k) {
+      out += ' ';
+      append_int(out, color_channel_to_byte((*C)(i, k)));
+    }
+}
+
 }  // namespace headforge::io::detail

@@ -301,15 +301,8 @@ std::string format_obj(const TriMesh& m, const std::string& mtl_file_name, const
   if (!mtl_file_name.empty()) out += "mtllib " + mtl_file_name + "\n";
   for (int i = 0; i < m.num_vertices(); ++i) {
     out += 'v';
-    for (int k = 0; k < 3; ++k) {
-      out += ' ';
-      detail::append_double(out, m.V(i, k));
-    }
-    if (c)
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_double(out, m.C(i, k));
-      }
+    detail::append_row3(out, m.V, i);
+    if (c) detail::append_row3(out, m.C, i);
     out += '\n';
   }
   if (t)
@@ -323,10 +316,7 @@ std::string format_obj(const TriMesh& m, const std::string& mtl_file_name, const
   if (n)
     for (int i = 0; i < m.num_vertices(); ++i) {
       out += "vn";
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_double(out, m.N(i, k));
-      }
+      detail::append_row3(out, m.N, i);
       out += '\n';
     }
   if (!mtl_file_name.empty() && m.num_faces() > 0) out += "usemtl " + opt.material_name + "\n";

@@ -143,22 +143,8 @@ std::string format_off(const TriMesh& m, const WriteOptions& opt) {
   detail::append_int(out, m.num_faces());
   out += " 0\n";
   for (int i = 0; i < m.num_vertices(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (k) out += ' ';
-      detail::append_double(out, m.V(i, k));
-    }
-    if (n)
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_double(out, m.N(i, k));
-      }
-    if (c) {
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_int(out, detail::color_channel_to_byte(m.C(i, k)));
-      }
-      out += " 255";
-    }
+    detail::append_point_row(out, m.V, n ? &m.N : nullptr, c ? &m.C : nullptr, i);
+    if (c) out += " 255";  // alpha
     out += '\n';
   }
   for (int f = 0; f < m.num_faces(); ++f) {

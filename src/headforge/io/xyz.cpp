@@ -130,20 +130,7 @@ std::string format_xyz(const PointCloud& c, const WriteOptions& opt) {
   for (int i = 0; i < c.size(); ++i) {
     if (!c.P.row(i).allFinite())
       throw InvalidInput("point cloud to write: point " + std::to_string(i) + " has a non-finite coordinate");
-    for (int k = 0; k < 3; ++k) {
-      if (k) out += ' ';
-      detail::append_double(out, c.P(i, k));
-    }
-    if (n)
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_double(out, c.N(i, k));
-      }
-    if (col)
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        detail::append_int(out, detail::color_channel_to_byte(c.C(i, k)));
-      }
+    detail::append_point_row(out, c.P, n ? &c.N : nullptr, col ? &c.C : nullptr, i);
     out += '\n';
   }
   return out;
