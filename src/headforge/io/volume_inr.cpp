@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <type_traits>
 
 #include "headforge/core/errors.h"
 #include "headforge/io/volume_io.h"
@@ -93,32 +94,26 @@ Volume read_inr(const std::filesystem::path& path) {
     if (eq == std::string::npos || line[0] == '#') continue;
     keys[trim(line.substr(0, eq))] = trim(line.substr(eq + 1));
   }
-  auto get_int = [&](const char* key, int fallback) {
+  // A header key's value as a number of fallback's type (int or double);
+  // fallback when the key is absent.
+  auto get = [&](const char* key, auto fallback) -> decltype(fallback) {
     auto it = keys.find(key);
     if (it == keys.end()) return fallback;
     try {
-      return std::stoi(it->second);
-    } catch (const std::exception&) {
-      throw InvalidInput(name + ": INRIMAGE-4 header key " + key + " is not a number");
-    }
-  };
-  auto get_double = [&](const char* key, double fallback) {
-    auto it = keys.find(key);
-    if (it == keys.end()) return fallback;
-    try {
-      return std::stod(it->second);
+      if constexpr (std::is_same_v<decltype(fallback), int>) return std::stoi(it->second);
+      else return std::stod(it->second);
     } catch (const std::exception&) {
       throw InvalidInput(name + ": INRIMAGE-4 header key " + key + " is not a number");
     }
   };
 
   Volume vol;
-  vol.dims = {get_int("XDIM", 0), get_int("YDIM", 0), get_int("ZDIM", 1)};
+  vol.dims = {get("XDIM", 0), get("YDIM", 0), get("ZDIM", 1)};
   if (vol.dims[0] <= 0 || vol.dims[1] <= 0 || vol.dims[2] <= 0)
     throw InvalidInput(name + ": the volume is empty or its size is missing from the header");
-  if (get_int("VDIM", 1) != 1)
+  if (get("VDIM", 1) != 1)
     throw InvalidInput(name + ": vector-valued INRIMAGE-4 images (VDIM > 1) are not supported");
-  vol.spacing = Eigen::Vector3d(get_double("VX", 1.0), get_double("VY", 1.0), get_double("VZ", 1.0));
+  vol.spacing = Eigen::Vector3d(get("VX", 1.0), get("VY", 1.0), get("VZ", 1.0));
 
   const std::string type = keys.count("TYPE") ? keys["TYPE"] : "";
   const std::string pixsize = keys.count("PIXSIZE") ? keys["PIXSIZE"] : "";
