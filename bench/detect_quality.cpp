@@ -43,6 +43,7 @@
 #include "headforge/fit/initial_alignment.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
+#include "headforge/io/file_util.h"
 #include "headforge/scansim/scan_sim.h"
 
 namespace {
@@ -302,10 +303,7 @@ int main(int argc, char** argv) {
       std::cout << "\n" << table.str();
       if (!offsets_out.empty()) std::ofstream(offsets_out) << table.str();
     }
-    if (!json_path.empty()) {
-      std::ofstream f(json_path);
-      f << out.dump(2) << "\n";
-    }
+    if (!json_path.empty()) io::write_file_atomic(json_path, out.dump(2) + "\n");
   } catch (const std::exception& e) {
     std::cerr << "detect_quality: " << e.what() << "\n";
     return 3;

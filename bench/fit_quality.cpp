@@ -32,7 +32,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <random>
 #include <sstream>
@@ -51,6 +50,7 @@
 #include "headforge/generic/annotate.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
+#include "headforge/io/file_util.h"
 #include "headforge/scansim/scan_sim.h"
 
 namespace {
@@ -715,10 +715,7 @@ int main(int argc, char** argv) {
                           {"inlier_mean_mm", sum / d.num_found},
                           {"fit", measured_json(m)}};
     }
-    if (!json_path.empty()) {
-      std::ofstream f(json_path);
-      f << out.dump(2) << "\n";
-    }
+    if (!json_path.empty()) io::write_file_atomic(json_path, out.dump(2) + "\n");
   } catch (const std::exception& e) {
     std::cerr << "fit_quality: " << e.what() << "\n";
     return 3;
