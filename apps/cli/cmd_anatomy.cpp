@@ -284,7 +284,11 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
         j["face_snap_and_unfold"] = {{"snapped_vertices", r.snap ? r.snap->num_moved : 0},
                                      {"snap_mean_move_mm", r.snap ? r.snap->mean_displacement : 0.0},
                                      {"folded_vertices_before_unfold", r.unfold.folded_before},
+                                     {"folded_vertices_after_smoothing", r.unfold.folded_after_smoothing},
                                      {"folded_vertices_after_unfold", r.unfold.folded_after},
+                                     {"unfold_vertices_placed", r.unfold.vertices_placed},
+                                     {"unfold_placement_rounds", r.unfold.placement_rounds},
+                                     {"folded_without_kernel", r.unfold.folded_without_kernel},
                                      {"unfold_vertices_moved", r.unfold.vertices_moved},
                                      {"unfold_max_move_mm", r.unfold.max_move}};
       if (r.face_registration) {

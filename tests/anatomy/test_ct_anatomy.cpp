@@ -95,12 +95,15 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
   // 17% or more).
   EXPECT_LT(r.face_fit->fit.initial.xor_score, 0.10);
   // The face mesh against the outer skin over the part it represents
-  // (face_refine.h). Measured: ISD 4.0 mm as fitted, 0.95 mm after the
-  // refinement (face → skin 0.09 mm, skin → face 1.1 mm, mostly the
-  // metal-streak spikes at the mouth and the nostrils). 1.3 mm catches a refinement that stops pulling the face onto
-  // the skin (the nose, the chin) without failing on small changes of the fit.
+  // (face_refine.h). Measured: ISD 4.0 mm as fitted, 0.49 mm after the
+  // refinement, snap and unfolding (face → skin 0.09 mm, skin → face
+  // 0.57 mm, mostly the metal-streak spikes at the mouth and the nostrils;
+  // 0.98 mm when the unfolding smoothed 800 vertices over fans a faulty fold
+  // test took for folded). 0.8 mm catches a refinement that stops pulling the
+  // face onto the skin (the nose, the chin) or an unfolding that smooths it
+  // off again, without failing on small changes of the fit.
   ASSERT_TRUE(r.face_to_skin_fitted.has_value());
-  EXPECT_LT(r.face_to_skin.isd, 1.3);
+  EXPECT_LT(r.face_to_skin.isd, 0.8);
   EXPECT_LT(r.face_to_skin.isd, 0.5 * r.face_to_skin_fitted->isd);
   EXPECT_LT(r.face_to_skin.face_to_skin.mean, 0.3);
   // The outer skin leaves out the table and the airway walls: measured 69%
@@ -144,10 +147,12 @@ TEST(CtAnatomy, SharedCtGivesPlausibleFacialThickness) {
     EXPECT_NEAR(t.tissue.depth, mean, 3 * sd) << t.name;
   }
   EXPECT_GE(checked, 10);  // all but the rhinion (and at most one more) meet bone
-  // The automatic repair removes at least 98% of the inverted prisms
-  // (measured: 7,182 -> 18, the rest over folds the unfolding left).
-  EXPECT_LE(r.prisms.inverted_after, r.prisms.inverted_before / 50);
-  EXPECT_LT(r.unfold.folded_after, r.unfold.folded_before / 10);
+  // The unfolding leaves no folded fan (measured: 33 before, all removed by
+  // the smoothing phase) and the automatic repair leaves no inverted prism
+  // (measured: 7,029 of 39,995 inverted before, 0 after).
+  EXPECT_GT(r.prisms.inverted_before, 0);
+  EXPECT_EQ(r.unfold.folded_after, 0);
+  EXPECT_EQ(r.prisms.inverted_after, 0);
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include "headforge/core/errors.h"
-#include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/topology.h"
 #include "headforge/io/vtu.h"
@@ -126,6 +125,70 @@ TEST(Unfold, SmoothsAFoldedFanFlat) {
   EXPECT_TRUE(fan_direction(face_normals(m), topo.vertex_face_offsets, topo.vertex_faces, v, d));
   // A flat grid unfolds in its plane: d is its normal.
   EXPECT_NEAR(std::abs(d.z()), 1.0, 1e-9);
+}
+
+TEST(Unfold, KernelCentreOfASquareAndOfAnArrowhead) {
+  Eigen::Matrix<double, Eigen::Dynamic, 2> square(4, 2);
+  square << 0, 0, 2, 0, 2, 2, 0, 2;
+  Eigen::Vector2d c;
+  EXPECT_NEAR(kernel_centre(square, c), 1.0, 1e-12);  // the inscribed circle's radius
+  EXPECT_NEAR((c - Eigen::Vector2d(1, 1)).norm(), 0.0, 1e-12);
+  // Clockwise: no kernel on the inner side.
+  EXPECT_LE(kernel_centre(square.colwise().reverse().eval(), c), 0.0);
+  // An arrowhead with its reflex corner at (0, -0.5): the kernel lies above
+  // the two lines through that corner, so its centre is above the corner.
+  Eigen::Matrix<double, Eigen::Dynamic, 2> arrow(4, 2);
+  arrow << 0, 2, -2, -2, 0, -0.5, 2, -2;
+  const double clearance = kernel_centre(arrow, c);
+  EXPECT_GT(clearance, 0.0);
+  EXPECT_NEAR(c.x(), 0.0, 1e-9);  // symmetric
+  EXPECT_GT(c.y(), -0.5);
+  for (int i = 0; i < 4; ++i) {  // c is at least `clearance` inside every edge line
+    const Eigen::Vector2d a = arrow.row(i).transpose(), b = arrow.row((i + 1) % 4).transpose();
+    const Eigen::Vector2d e = (b - a).normalized();
+    EXPECT_GE(Eigen::Vector2d(-e.y(), e.x()).dot(c - a), clearance - 1e-9);
+  }
+}
+
+/// A flat fan around vertex 0 whose ring is the arrowhead above (z = 0) and
+/// whose centre sits at the mean of the ring's vertices, (0, −0.625), below
+/// the reflex corner: the two triangles at that corner are flipped, and the
+/// ring mean the smoothing moves towards is outside the kernel.
+TriMesh arrowhead_fan(double centre_height) {
+  TriMesh m;
+  m.V.resize(5, 3);
+  m.V << 0, -0.625, centre_height, 0, 2, 0, -2, -2, 0, 0, -0.5, 0, 2, -2, 0;
+  m.F.resize(4, 3);
+  m.F << 0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1;
+  return m;
+}
+
+TEST(Unfold, KernelPlacementUnfoldsWhatTheRingMeanCannot) {
+  TriMesh m = arrowhead_fan(0.0);
+  const Topology topo = build_topology(m);
+  Eigen::Vector3d d;
+  ASSERT_FALSE(fan_direction(face_normals(m), topo.vertex_face_offsets, topo.vertex_faces, 0, d));
+  UnfoldOptions placement_only;
+  placement_only.smoothing_rounds = 0;
+  const TriMesh before = m;
+  const UnfoldResult r = unfold_surface(m, placement_only);
+  // The centre and the two ring corners with one flipped and one upright
+  // triangle (the reflex corner's two triangles are both flipped: a fan
+  // facing down is not folded).
+  EXPECT_EQ(r.folded_before, 3);
+  EXPECT_EQ(r.folded_after, 0);
+  EXPECT_EQ(r.vertices_placed, 1);
+  EXPECT_EQ(r.vertices_moved, 1);
+  EXPECT_TRUE(fan_direction(face_normals(m), topo.vertex_face_offsets, topo.vertex_faces, 0, d));
+  // Only the centre moved, across the ring's axis (z): the ring and the
+  // centre's height stay.
+  EXPECT_TRUE(m.V.bottomRows(4).isApprox(before.V.bottomRows(4)));
+  EXPECT_NEAR(m.V(0, 2), 0.0, 1e-12);
+  EXPECT_GT(m.V(0, 1), -0.5);
+  EXPECT_NEAR(m.V(0, 0), 0.0, 1e-9);
+  // The default (smoothing first, placement after) unfolds it too.
+  TriMesh m2 = arrowhead_fan(0.0);
+  EXPECT_EQ(unfold_surface(m2).folded_after, 0);
 }
 
 TEST(Prisms, ZeroThicknessIsFlat) {

@@ -179,7 +179,7 @@ CtAnatomyResult build_ct_anatomy(const Volume& volume, const TriMesh* face, cons
     // The fitted mesh folds where details or the snap put neighbouring
     // vertices on the same sheet from both sides of a crease; wedges over
     // a folded fan cannot all be valid.
-    r.unfold = unfold_surface(r.face);
+    r.unfold = unfold_surface(r.face, options.unfold);
     place_landmarks(r);
     timer.stop();
   }

@@ -105,6 +105,9 @@ struct CtAnatomyOptions {
     o.smoothing_iterations = 2;  // removes single vertices snapped to another sheet
     return o;
   }();
+  /// After the snap, unfold the face mesh where it folds over itself
+  /// (unfold.h); wedges over a folded fan cannot all be valid.
+  UnfoldOptions unfold;
   /// Outer skin selection (the threshold is set from the iso-values).
   OuterSkinOptions outer_skin;
   /// Voxel size (mm) of the block-averaged volume whose skin isosurface is

@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "headforge/anatomy/unfold.h"
 #include "headforge/core/mesh.h"
 
 namespace headforge::anatomy {
@@ -85,27 +86,6 @@ struct PrismRepairResult {
   /// largest change of a direction (degrees).
   double max_thickness_change = 0, mean_thickness_change = 0, max_direction_change_degrees = 0;
 };
-
-/// A direction on the outer side of every triangle around vertex v (unit
-/// face normals `face_normals`): starting from their normalised sum, a
-/// perceptron pass adds the normal of the worst triangle until every
-/// n_f · d ≥ `margin` (at most 1000 passes). Returns false when none is found
-/// (the fan folds over itself); `d` is then the last iterate.
-bool fan_direction(const RowMatX3d& face_normals, const std::vector<int>& vertex_face_offsets,
-                   const std::vector<int>& vertex_faces, int v, Eigen::Vector3d& d, double margin = 1e-3);
-
-struct UnfoldResult {
-  int folded_before = 0, folded_after = 0;  ///< vertices whose fan has no outer direction
-  int vertices_moved = 0, iterations = 0;
-  double max_move = 0;  ///< mesh units
-};
-
-/// Unfolds a surface where it folds over itself (vertex fans with no
-/// direction on the outer side of all their triangles, e.g. spikes or
-/// creases left by fitting): Laplacian smoothing of those vertices and their
-/// one-rings, halfway to the ring mean per round, until no fan is folded or
-/// `max_iterations` rounds. Wedges over a folded fan cannot all be valid.
-UnfoldResult unfold_surface(TriMesh& face, int max_iterations = 50);
 
 /// Builds the wedges and repairs inverted ones (see the file comment).
 PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thickness,
