@@ -32,7 +32,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <cctype>
@@ -41,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "command_line.h"
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
@@ -53,6 +53,7 @@
 #include "headforge/generic/annotate.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
+#include "headforge/io/file_util.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/scansim/scan_sim.h"
 
@@ -544,13 +545,7 @@ int main(int argc, char** argv) {
   std::vector<std::pair<std::string, double>> scan_set;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << a << " needs a value\n";
-        std::exit(1);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::option_value(argc, argv, i); };
     if (a == "--ict") ict = next();
     else if (a == "--heads") heads = std::stoi(next());
     else if (a == "--points") points = std::stoi(next());
@@ -880,10 +875,7 @@ int main(int argc, char** argv) {
                           {"inlier_mean_mm", sum / d.num_found},
                           {"fit", measured_json(m)}};
     }
-    if (!json_path.empty()) {
-      std::ofstream f(json_path);
-      f << out.dump(2) << "\n";
-    }
+    if (!json_path.empty()) io::write_file_atomic(json_path, out.dump(2) + "\n");
   } catch (const std::exception& e) {
     std::cerr << "fit_quality: " << e.what() << "\n";
     return 3;
