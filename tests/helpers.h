@@ -19,6 +19,8 @@
 
 #include "headforge/core/mesh.h"
 #include "headforge/core/build_paths.h"
+#include "headforge/core/errors.h"
+#include "headforge/io/packaged_data.h"
 
 namespace headforge::test {
 
@@ -46,6 +48,18 @@ inline bool sanitized_build() {
       GTEST_SKIP() << "shared data file '" << (relative)                                        \
                    << "' not found (set HEADFORGE_DATA or place ../shared/data beside the project)"; \
     var = *_dir / (relative);                                                                    \
+  } while (0)
+
+/// Skips the current test with a message unless the CGAL demo data archive
+/// (Debian package libcgal-demo) holds `member`; `var` is its cached copy.
+#define HEADFORGE_REQUIRE_CGAL_DEMO(var, member)                                      \
+  std::filesystem::path var;                                                          \
+  do {                                                                                \
+    try {                                                                             \
+      var = ::headforge::cgal_demo_file(member);                                      \
+    } catch (const ::headforge::IoError& _e) {                                        \
+      GTEST_SKIP() << "libcgal-demo data not available: " << _e.what();               \
+    }                                                                                 \
   } while (0)
 
 /// A fresh temporary directory removed at scope exit.

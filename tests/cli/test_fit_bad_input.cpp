@@ -38,12 +38,7 @@ TEST(FitBadInput, PointsOnAPlane) {
 }
 
 TEST(FitBadInput, ABunnyIsNotAHead) {
-  std::filesystem::path bunny;
-  try {
-    bunny = cgal_demo_file("data/meshes/bunny00.off");
-  } catch (const IoError& e) {
-    GTEST_SKIP() << "libcgal-demo data not available: " << e.what();
-  }
+  HEADFORGE_REQUIRE_CGAL_DEMO(bunny, "data/meshes/bunny00.off");
   test::TempDir tmp;
   expect_refused(bunny, "does not look like a head", tmp);
 }

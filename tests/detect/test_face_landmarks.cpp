@@ -176,12 +176,7 @@ TEST(FaceLandmarks, IctNeutralTypicalScan) {
 TEST(FaceLandmarks, ScanOfUnevenDensity) {
   HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
   HEADFORGE_REQUIRE_DLIB_MODEL();
-  std::filesystem::path path;
-  try {
-    path = cgal_demo_file("data/meshes/mannequin-devil.off");
-  } catch (const IoError& e) {
-    GTEST_SKIP() << "libcgal-demo data not available: " << e.what();
-  }
+  HEADFORGE_REQUIRE_CGAL_DEMO(path, "data/meshes/mannequin-devil.off");
   PointCloud cloud;
   cloud.P = io::read_geometry(path).mesh.V;
   const HeadFrame frame = head_frame(cloud);

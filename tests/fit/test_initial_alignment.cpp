@@ -308,12 +308,7 @@ void align_real_scan(const RealScan& s, const std::filesystem::path& generic_obj
 
 TEST(InitialAlignmentRealScans, CgalMannequin) {
   HEADFORGE_REQUIRE_DATA(generic, "ict/generic_neutral_mesh.obj");
-  std::filesystem::path path;
-  try {
-    path = cgal_demo_file("data/meshes/mannequin-devil.off");
-  } catch (const IoError& e) {
-    GTEST_SKIP() << "libcgal-demo data not available: " << e.what();
-  }
+  HEADFORGE_REQUIRE_CGAL_DEMO(path, "data/meshes/mannequin-devil.off");
   align_real_scan({"mannequin", path, Eigen::Vector3d::UnitZ()}, generic);
 }
 

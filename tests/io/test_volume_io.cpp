@@ -38,14 +38,6 @@ void expect_same(const Volume& a, const Volume& b, double tol_geom = 1e-5) {
   EXPECT_EQ(max_diff, 0.0);
 }
 
-std::optional<fs::path> cgal_skull(const test::TempDir& tmp) {
-  const fs::path tarball = "/usr/share/doc/libcgal-dev/data.tar.gz";
-  if (!fs::exists(tarball)) return std::nullopt;
-  const std::string cmd = "tar xzf " + tarball.string() + " -C " + tmp.path().string() + " data/images/skull_2.9.inr";
-  if (std::system(cmd.c_str()) != 0) return std::nullopt;
-  return tmp.path() / "data/images/skull_2.9.inr";
-}
-
 }  // namespace
 
 TEST(VolumeIo, ReadsSharedCtWithGeometry) {
@@ -94,10 +86,9 @@ TEST(VolumeIo, SharedCtNiftiRoundTrip) {
 }
 
 TEST(VolumeIo, ReadsCgalSkullInr) {
+  HEADFORGE_REQUIRE_CGAL_DEMO(skull, "data/images/skull_2.9.inr");
   test::TempDir tmp;
-  const auto skull = cgal_skull(tmp);
-  if (!skull) GTEST_SKIP() << "libcgal-demo's data.tar.gz is not installed";
-  const Volume v = read_volume(*skull);
+  const Volume v = read_volume(skull);
   EXPECT_EQ(v.dims, (std::array<int, 3>{64, 64, 64}));
   EXPECT_NEAR(v.spacing[0], 3.943050, 1e-9);
   EXPECT_NEAR(v.spacing[2], 3.650790, 1e-9);
