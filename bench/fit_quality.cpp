@@ -197,7 +197,9 @@ void dump_far_points(const Context& ctx, const std::string& name, const PointClo
   const ClosestPoints cp = index.closest_points(P);
   const RowMatX3d FN = face_normals(finest);
   auto region_of = [&](int level_face) {
-    const std::string& n = ctx.face_region[static_cast<size_t>(level_face >> (2 * levels))];
+    const size_t f = static_cast<size_t>(level_face >> (2 * levels));
+    if (f >= ctx.face_region.size()) return 9;  // another generic model (the ICT template run)
+    const std::string& n = ctx.face_region[f];
     for (int k = 0; k < 9; ++k)
       if (n == kDumpRegions[k]) return k;
     return 9;
@@ -767,6 +769,7 @@ int main(int argc, char** argv) {
           out["runs"].push_back(measured_json(ml));
         }
       }
+      g_scan_truth = nullptr;  // the scan ends with this iteration
     }
     std::cout << "\n" << scansim::preset_name(preset) << " scans, " << points << " points, no landmarks (errors in mm):\n\n";
     print_header();
