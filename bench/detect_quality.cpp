@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "command_line.h"
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
@@ -42,6 +43,7 @@
 #include "headforge/fit/initial_alignment.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/generic/ict_source.h"
+#include "headforge/io/file_util.h"
 #include "headforge/scansim/scan_sim.h"
 
 namespace {
@@ -68,13 +70,7 @@ int main(int argc, char** argv) {
   std::string offsets_in, offsets_out;  // offsets table to use instead of the built-in one; where --calibrate writes it
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << a << " needs a value\n";
-        std::exit(1);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return bench::option_value(argc, argv, i); };
     if (a == "--ict") ict = next();
     else if (a == "--heads") heads = std::stoi(next());
     else if (a == "--points") points = std::stoi(next());
@@ -307,10 +303,7 @@ int main(int argc, char** argv) {
       std::cout << "\n" << table.str();
       if (!offsets_out.empty()) std::ofstream(offsets_out) << table.str();
     }
-    if (!json_path.empty()) {
-      std::ofstream f(json_path);
-      f << out.dump(2) << "\n";
-    }
+    if (!json_path.empty()) io::write_file_atomic(json_path, out.dump(2) + "\n");
   } catch (const std::exception& e) {
     std::cerr << "detect_quality: " << e.what() << "\n";
     return 3;

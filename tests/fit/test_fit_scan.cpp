@@ -1,9 +1,7 @@
 // The whole scan fit on an ICT head: stage table, landmarks, correspondence.
 #include <gtest/gtest.h>
 
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "fit/fit_fixtures.h"
 #include "headforge/core/errors.h"
@@ -11,12 +9,6 @@
 
 namespace headforge {
 namespace {
-
-std::vector<int> ict_landmark_vertices(const std::filesystem::path& dir) {
-  std::ifstream in(dir / "vertex_indices.json");
-  const nlohmann::json j = nlohmann::json::parse(in);
-  return j.at("idx_to_landmark_verts").get<std::vector<int>>();
-}
 
 // The ICT skin as a fit model: neck plane, nose and mouth boxes around
 // their landmarks (68-point order: nose 27–35, mouth 48–67), the 68
@@ -53,18 +45,69 @@ fit::FitModel ict_model(const TriMesh& skin, const std::vector<int>& lm) {
   return m;
 }
 
+// The stage table's isolated points on a plane sampled on a unit grid
+// (spacing: mean distance to the 8 nearest points = (4 + 4√2) / 8 ≈ 1.21,
+// also the median), with a patch sampled twice as sparsely and stray points
+// above it.
+TEST(FitScan, IsolatedPointsAreStrayByTheGlobalOrTheLocalTest) {
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j)
+      if (i < 40 || (i % 2 == 0 && j % 2 == 0)) p.emplace_back(i, j, 0.0);  // rows 40..59: spacing 2.4
+  const int surface = static_cast<int>(p.size());
+  p.emplace_back(20.3, 20.6, 8.0);   // 8 above dense data: spacing ≈ 8.1 = 6.7 × 1.21 (< 12 ×)
+  p.emplace_back(30.3, 10.6, 40.0);  // far above: spacing ≈ 40 > 12 × 1.21
+  p.emplace_back(50.3, 30.6, 5.0);   // 5 above the sparse patch: ≈ 5.6, its neighbours' 2.4
+  p.emplace_back(10.3, 30.6, 5.0);   // 5 above dense data: ≈ 5.2 = 4.3 × 1.21
+  RowMatX3d P(static_cast<Eigen::Index>(p.size()), 3);
+  for (size_t i = 0; i < p.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  const PointIndex index(P);
+  std::vector<int> all(p.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  auto flagged = [&](double local_factor, double local_floor) {
+    const std::vector<char> iso = fit::isolated_points(P, index, all, 8, 12.0, local_factor, local_floor);
+    std::vector<int> out;
+    for (size_t i = 0; i < iso.size(); ++i)
+      if (iso[i]) out.push_back(static_cast<int>(i));
+    return out;
+  };
+  // Global test alone: only the far stray point (the near ones have
+  // neighbours on the surface under 12 × the median away).
+  EXPECT_EQ(flagged(0.0, 5.0), std::vector<int>({surface + 1}));
+  // With the local test (3 ×, above 5 × the median): the point 8 above the
+  // dense data (6.7 × its neighbours' spacing); not the one 5 above the
+  // sparse patch (2.3 ×), nor the one 5 above dense data (4.3 ×, under the
+  // floor); the sparse patch itself (2 × sparser than the rest, 1 × its
+  // neighbours) and the plane's edges and corners (at most 1.5 × their
+  // neighbours) stay.
+  EXPECT_EQ(flagged(3.0, 5.0), std::vector<int>({surface, surface + 1}));
+  // Without the floor the point 5 above dense data goes too.
+  EXPECT_EQ(flagged(3.0, 0.0), std::vector<int>({surface, surface + 1, surface + 3}));
+  // A subset of rows (every third surface point and the stray ones) is
+  // measured against the spacing of all the points.
+  std::vector<int> some;
+  for (int i = 0; i < surface; i += 3) some.push_back(i);
+  for (int i = surface; i < surface + 4; ++i) some.push_back(i);
+  const std::vector<char> sub = fit::isolated_points(P, index, some, 8, 12.0, 3.0, 5.0);
+  std::vector<int> sub_flagged;
+  for (size_t i = 0; i < sub.size(); ++i)
+    if (sub[i]) sub_flagged.push_back(some[i]);
+  EXPECT_EQ(sub_flagged, std::vector<int>({surface, surface + 1}));
+}
+
 TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   HEADFORGE_REQUIRE_DATA(obj, "ict/generic_neutral_mesh.obj");
   const std::filesystem::path dir = obj.parent_path();
-  const TriMesh generic = test::ict_skin(obj);
-  const TriMesh identity = test::ict_skin(dir / "identity007.obj");
-  const std::vector<int> lm = ict_landmark_vertices(dir);
+  const TriMesh generic = generic::read_ict_skin(obj);
+  const TriMesh identity = generic::read_ict_skin(dir / "identity007.obj");
+  const std::vector<int> lm = generic::read_ict_landmarks68(dir / "vertex_indices.json");
   ASSERT_EQ(lm.size(), 68u);
   const fit::FitModel model = ict_model(generic, lm);
   ASSERT_EQ(model.landmarks.size(), 68u);
   test::ScanImitation s;
   s.points = test::sanitized_build() ? 10000 : 60000;
-  const PointCloud scan0 = test::imitate_scan(identity, s);
+  std::vector<int> source_face;
+  const PointCloud scan0 = test::imitate_scan(identity, s, &source_face);
   // Millimetres, turned 90° about x and a little about y, shifted.
   const Eigen::Matrix4d M = test::similarity(
       10.0,
@@ -88,6 +131,22 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   // Each stage no worse than the one before (5% slack for the noise of a
   // distance that is already at the noise floor).
   for (size_t i = 1; i < r.stages.size(); ++i) EXPECT_LE(r.stages[i].mean, 1.05 * r.stages[i - 1].mean) << i;
+  // The isolated points are the uniform outliers (source face −1), by the
+  // data alone: none of the surface samples, most outliers (those left lie
+  // within a few spacings of the surface). Measured with 60,000 points: 173
+  // of the 218 measured outliers (79%), 125 (57%) with the global test
+  // alone; the bound leaves room for other seeds (the sanitizer run's
+  // 10,000 points are not checked: 50 outliers make a coarse fraction).
+  int outliers = 0, outliers_isolated = 0, surface_isolated = 0;
+  for (size_t i = 0; i < r.metric_indices.size(); ++i) {
+    const bool outlier = source_face[static_cast<size_t>(r.metric_indices[i])] < 0;
+    outliers += outlier;
+    (outlier ? outliers_isolated : surface_isolated) += r.metric_isolated[i];
+  }
+  std::cout << "isolated: " << outliers_isolated << " of " << outliers << " outliers, " << surface_isolated
+            << " surface samples\n";
+  EXPECT_EQ(surface_isolated, 0);
+  if (!test::sanitized_build()) EXPECT_GE(outliers_isolated, 0.7 * outliers);
   // Global fitting reaches near the noise floor: σ = 0.1% of the diagonal
   // per axis puts points σ·√(2/π) ≈ 0.08% from the true surface on average.
   EXPECT_LT(r.stages[2].mean_percent, 0.15);

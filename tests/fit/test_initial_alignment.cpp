@@ -164,8 +164,8 @@ struct IctCase {
 const IctCase& ict_case(const std::filesystem::path& dir) {
   static IctCase c = [&] {
     IctCase k;
-    k.generic = test::ict_skin(dir / "generic_neutral_mesh.obj");
-    k.identity = test::ict_skin(dir / "identity007.obj");
+    k.generic = generic::read_ict_skin(dir / "generic_neutral_mesh.obj");
+    k.identity = generic::read_ict_skin(dir / "identity007.obj");
     test::ScanImitation s;
     s.points = test::sanitized_build() ? 10000 : 60000;
     k.scan0 = test::imitate_scan(k.identity, s);
@@ -284,7 +284,7 @@ struct RealScan {
 };
 
 void align_real_scan(const RealScan& s, const std::filesystem::path& generic_obj) {
-  const TriMesh generic = test::ict_skin(generic_obj);
+  const TriMesh generic = generic::read_ict_skin(generic_obj);
   const PointCloud scan = io::read_point_cloud(s.path);
   fit::SilhouetteAlignOptions o;
   o.clip_planes = ict_neck_plane();
@@ -308,12 +308,7 @@ void align_real_scan(const RealScan& s, const std::filesystem::path& generic_obj
 
 TEST(InitialAlignmentRealScans, CgalMannequin) {
   HEADFORGE_REQUIRE_DATA(generic, "ict/generic_neutral_mesh.obj");
-  std::filesystem::path path;
-  try {
-    path = cgal_demo_file("data/meshes/mannequin-devil.off");
-  } catch (const IoError& e) {
-    GTEST_SKIP() << "libcgal-demo data not available: " << e.what();
-  }
+  HEADFORGE_REQUIRE_CGAL_DEMO(path, "data/meshes/mannequin-devil.off");
   align_real_scan({"mannequin", path, Eigen::Vector3d::UnitZ()}, generic);
 }
 

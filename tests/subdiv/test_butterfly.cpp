@@ -10,6 +10,7 @@
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/subdiv/butterfly.h"
 #include "subdiv/fixtures.h"
@@ -157,15 +158,11 @@ TEST(Butterfly, IcosahedronConvergesWithoutFlipsOrSelfIntersections) {
   for (int i = 0; i < 4; ++i) {
     RowMatX3d next;
     s.step(i, V, next);
-    TriMesh coarse{}, fine{};
-    coarse.V = V;
-    coarse.F = s.faces(i);
+    const double min_cosine = test::child_parent_normal_cosines(s, i, V, next).minCoeff();
+    EXPECT_GT(min_cosine, 0.5) << "a child face turned against its parent at level " << i + 1;
+    TriMesh fine{};
     fine.V = next;
     fine.F = s.faces(i + 1);
-    const RowMatX3d nc = face_normals(coarse), nf = face_normals(fine);
-    double min_dot = 1.0;
-    for (int f = 0; f < fine.num_faces(); ++f) min_dot = std::min(min_dot, nf.row(f).dot(nc.row(f / 4)));
-    EXPECT_GT(min_dot, 0.5) << "a child face turned against its parent at level " << i + 1;
     EXPECT_EQ(count_self_intersections(fine), 0) << "level " << i + 1;
     // Convergence: new vertices move off their parent edge's midpoint by an
     // amount that shrinks geometrically (about 1/4 per level on smooth parts).
@@ -496,15 +493,7 @@ TEST(ButterflyVsOpenMesh, IctSkinIncludingItsBoundary) {
   // The real head surface the project mostly runs on: open (212 boundary
   // edges), irregular valences. Built from our double arrays directly.
   HEADFORGE_REQUIRE_DATA(path, "ict/generic_neutral_mesh.obj");
-  const TriMesh full = io::read_mesh(path);
-  const int nv = 11248;
-  TriMesh skin;
-  skin.V = full.V.topRows(nv);
-  std::vector<int> keep;
-  for (int f = 0; f < full.num_faces(); ++f)
-    if (full.F.row(f).maxCoeff() < nv) keep.push_back(f);
-  skin.F.resize(static_cast<int>(keep.size()), 3);
-  for (size_t i = 0; i < keep.size(); ++i) skin.F.row(static_cast<int>(i)) = full.F.row(keep[i]);
+  const TriMesh skin = generic::read_ict_skin(path);
   ASSERT_EQ(skin.num_faces(), 22288);
   expect_matches_openmesh(skin, test::sanitized_build() ? 2 : 3, 1e-10);
 }

@@ -25,11 +25,17 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-RowMatX3d even_subsample(const RowMatX3d& P, int max_points) {
+/// Every stride-th row of P, at most max_points of them; `rows` (if given)
+/// receives the rows taken.
+RowMatX3d even_subsample(const RowMatX3d& P, int max_points, std::vector<int>* rows = nullptr) {
   const Eigen::Index n = P.rows();
   const Eigen::Index stride = std::max<Eigen::Index>(1, (n + max_points - 1) / std::max(1, max_points));
   RowMatX3d out((n + stride - 1) / stride, 3);
-  for (Eigen::Index i = 0; i < out.rows(); ++i) out.row(i) = P.row(i * stride);
+  if (rows) rows->resize(static_cast<size_t>(out.rows()));
+  for (Eigen::Index i = 0; i < out.rows(); ++i) {
+    out.row(i) = P.row(i * stride);
+    if (rows) (*rows)[static_cast<size_t>(i)] = static_cast<int>(i * stride);
+  }
   return out;
 }
 
@@ -160,6 +166,53 @@ Eigen::Matrix4d refine_affine(const TriMesh& generic, const RowMatX3d& points, c
 
 }  // namespace
 
+std::vector<char> isolated_points(const RowMatX3d& points, const PointIndex& index, const std::vector<int>& measured,
+                                  int neighbours, double factor, double local_factor, double local_floor) {
+  std::vector<char> isolated(measured.size(), 0);
+  if (neighbours <= 0 || points.rows() <= neighbours || measured.empty()) return isolated;
+  // Mean distance of each query to its neighbours (the nearest hit, the
+  // point itself, left out).
+  auto spacing_of = [&](const std::vector<int>& rows, KnnResult& knn) {
+    RowMatX3d Q(static_cast<Eigen::Index>(rows.size()), 3);
+    for (size_t i = 0; i < rows.size(); ++i) Q.row(static_cast<Eigen::Index>(i)) = points.row(rows[i]);
+    knn = index.knn(Q, neighbours + 1);
+    std::vector<double> sp(rows.size(), 0.0);
+    for (Eigen::Index i = 0; i < knn.sq_distances.rows(); ++i) {
+      double sum = 0.0;
+      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
+      sp[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
+    }
+    return sp;
+  };
+  KnnResult knn;
+  const std::vector<double> spacing = spacing_of(measured, knn);
+  std::vector<double> sorted = spacing;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  // The local test only for the points above the floor: their neighbours'
+  // own spacing.
+  std::vector<size_t> candidates;
+  std::vector<int> around;
+  for (size_t i = 0; i < measured.size(); ++i) {
+    isolated[i] = spacing[i] > factor * median;
+    if (isolated[i] || !(local_factor > 0.0) || !(spacing[i] > local_floor * median)) continue;
+    candidates.push_back(i);
+    for (Eigen::Index j = 1; j < knn.indices.cols(); ++j) around.push_back(knn.indices(static_cast<Eigen::Index>(i), j));
+  }
+  if (candidates.empty()) return isolated;
+  KnnResult knn_around;
+  const std::vector<double> around_spacing = spacing_of(around, knn_around);
+  const size_t per = static_cast<size_t>(knn.indices.cols() - 1);
+  std::vector<double> local(per);
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    std::copy(around_spacing.begin() + static_cast<std::ptrdiff_t>(c * per),
+              around_spacing.begin() + static_cast<std::ptrdiff_t>((c + 1) * per), local.begin());
+    std::nth_element(local.begin(), local.begin() + local.size() / 2, local.end());
+    isolated[candidates[c]] = spacing[candidates[c]] > local_factor * local[local.size() / 2];
+  }
+  return isolated;
+}
+
 FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptions& options) {
   const auto t_start = Clock::now();
   FitResult result;
@@ -278,35 +331,25 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   const double s1 = seconds_since(t);
   // Points the table is measured on: those the planes keep.
   RowMatX3d kept;
+  std::vector<int> kept_rows;  // scan index of each kept point
   {
-    std::vector<int> idx;
-    idx.reserve(static_cast<size_t>(scan.size()));
+    kept_rows.reserve(static_cast<size_t>(scan.size()));
     for (int i = 0; i < scan.size(); ++i)
-      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) idx.push_back(i);
-    if (idx.empty()) throw ProcessingError("the clipping planes placed by the initial alignment keep no scan point");
-    kept.resize(static_cast<int>(idx.size()), 3);
-    for (size_t i = 0; i < idx.size(); ++i) kept.row(static_cast<int>(i)) = scan.P.row(idx[i]);
+      if (kept_by_planes(result.initial.final_scan_planes, scan.P.row(i).transpose())) kept_rows.push_back(i);
+    if (kept_rows.empty()) throw ProcessingError("the clipping planes placed by the initial alignment keep no scan point");
+    kept.resize(static_cast<int>(kept_rows.size()), 3);
+    for (size_t i = 0; i < kept_rows.size(); ++i) kept.row(static_cast<int>(i)) = scan.P.row(kept_rows[i]);
   }
-  const RowMatX3d metric = even_subsample(kept, options.metric_points);
+  std::vector<int> metric_rows;  // row in kept of each measured point
+  const RowMatX3d metric = even_subsample(kept, options.metric_points, &metric_rows);
   result.metric_points = static_cast<int>(metric.rows());
+  for (int r : metric_rows) result.metric_indices.push_back(kept_rows[static_cast<size_t>(r)]);
   const PointIndex kept_index(kept);
-  std::vector<char> isolated(static_cast<size_t>(metric.rows()), 0);
-  if (options.isolation_neighbours > 0 && kept.rows() > options.isolation_neighbours) {
-    const KnnResult knn = kept_index.knn(metric, options.isolation_neighbours + 1);
-    std::vector<double> spacing(static_cast<size_t>(metric.rows()), 0.0);
-    for (Eigen::Index i = 0; i < metric.rows(); ++i) {
-      double sum = 0.0;
-      for (Eigen::Index j = 1; j < knn.sq_distances.cols(); ++j) sum += std::sqrt(knn.sq_distances(i, j));
-      spacing[static_cast<size_t>(i)] = sum / static_cast<double>(knn.sq_distances.cols() - 1);
-    }
-    std::vector<double> sorted = spacing;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double limit = options.isolation_factor * sorted[sorted.size() / 2];
-    for (size_t i = 0; i < spacing.size(); ++i) {
-      isolated[i] = spacing[i] > limit;
-      result.isolated_points += isolated[i];
-    }
-  }
+  const std::vector<char> isolated = isolated_points(kept, kept_index, metric_rows, options.isolation_neighbours,
+                                                    options.isolation_factor, options.isolation_local_factor,
+                                                    options.isolation_local_floor);
+  for (char c : isolated) result.isolated_points += c;
+  result.metric_isolated = isolated;
   result.stages.push_back(measure("initial_alignment", current, metric, isolated, diag, s1));
 
   // ---- stage 2 ----
@@ -377,6 +420,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     // bump at each of them.
     ho.level0_details = options.control_details.value_or(options.scan_faces.rows() > 0);
     ho.reporter = options.reporter;
+    ho.max_detail_edge_ratio = options.detail_edge_ratio;
+    ho.detail_spike_ratio = options.detail_spike_ratio;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     // The build already holds the finest level: no second evaluation of the hierarchy.
     TriMesh finest;
