@@ -270,6 +270,16 @@ constexpr double kCoveredMm = 2.0;
 
 /// --noisy-landmarks SIGMA (mm; < 0: off).
 double g_noisy_landmarks_mm = -1.0;
+// The ICT neutral skin as the generic model (the peers' template): the rims
+// of its openings (eyes, mouth) and this many rings around them get this
+// stiff membrane (fit::vertices_near_openings; docs/fit.md, "Against the
+// peers"). --set open_rings=N, --set open_membrane=W.
+int g_open_rings = 6;
+double g_open_membrane = 20.0;
+// Exact landmarks (--with-landmarks) are weighted 3 × the default landmark
+// weight (ω 30 against 10, which is set for hand-picked ones a few
+// millimetres off); docs/fit.md, "Against the peers". --set exact_weight=W.
+double g_exact_landmark_weight = 3.0;
 /// --auto-landmarks: the facial landmark detector as the fit's landmark source.
 fit::LandmarkSource g_auto_source;
 /// --set drop_box=K: leave out feature box K (experiments; -1: none).
@@ -340,11 +350,14 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
       return f;
     };
   }
-  if (exact_landmarks)
-    // The 68 landmarks' true positions (the peers' condition: exact, noise-free).
+  if (exact_landmarks) {
+    // The 68 landmarks' true positions (the peers' condition: exact,
+    // noise-free), each with weight g_exact_landmark_weight.
     for (size_t k = 0; k < ctx.lm_points.size(); ++k)
       options.landmarks.emplace_back(ctx.lm_points[k].name,
                                      scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose()));
+    options.landmark_weights.assign(options.landmarks.size(), g_exact_landmark_weight);
+  }
   try {
     r = fit::fit_scan(ctx.model, cloud, options);
   } catch (const std::exception& e) {
@@ -608,6 +621,9 @@ int main(int argc, char** argv) {
       else if (key == "found_affine_share") fo.found_landmark_affine_share = v;
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
+      else if (key == "open_rings") g_open_rings = static_cast<int>(v);
+      else if (key == "open_membrane") g_open_membrane = v;
+      else if (key == "exact_weight") g_exact_landmark_weight = v;
       else if (key == "isolation_local") fo.isolation_local_factor = v;
       else if (key == "detail_edge_ratio") fo.detail_edge_ratio = v;
       else if (key == "detail_spike_ratio") fo.detail_spike_ratio = v;
@@ -845,8 +861,10 @@ int main(int argc, char** argv) {
         ict_ctx.lm_ict = ctx.lm_ict;
         ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
         ict_ctx.region = ctx.region;
+        ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_open_rings);
         fit::FitOptions fi = fo;
         fi.levels = 0;
+        fi.global.stiff_membrane = g_open_membrane;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true);

@@ -146,7 +146,9 @@ TEST(FitScan, IctIdentityInMillimetresAndRotated) {
   std::cout << "isolated: " << outliers_isolated << " of " << outliers << " outliers, " << surface_isolated
             << " surface samples\n";
   EXPECT_EQ(surface_isolated, 0);
-  if (!test::sanitized_build()) EXPECT_GE(outliers_isolated, 0.7 * outliers);
+  if (!test::sanitized_build()) {
+    EXPECT_GE(outliers_isolated, 0.7 * outliers);
+  }
   // Global fitting reaches near the noise floor: σ = 0.1% of the diagonal
   // per axis puts points σ·√(2/π) ≈ 0.08% from the true surface on average.
   EXPECT_LT(r.stages[2].mean_percent, 0.15);

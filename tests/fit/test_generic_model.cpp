@@ -2,6 +2,8 @@
 // the under-chin group is left out (a bust with data under the chin).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "headforge/fit/fit_scan.h"
 #include "headforge/fit/generic_model.h"
 #include "headforge/generic/generic_head.h"
@@ -60,6 +62,32 @@ double under_chin_shrink(const generic::GenericHead& head, const FitResult& r) {
     after += (r.control.V.row(e[0]) - r.control.V.row(e[1])).norm();
   }
   return after / before;
+}
+
+TEST(GenericModel, VerticesNearOpeningsSkipTheOuterCut) {
+  // An 11 × 11 grid with the two triangles of the cell at (5, 5) removed:
+  // an opening of 4 vertices inside an outer boundary of 40.
+  TriMesh m = test::grid(11);
+  const int cell = 2 * (5 * 10 + 5);
+  TriMesh holed = m;
+  holed.F.resize(m.num_faces() - 2, 3);
+  for (int f = 0, k = 0; f < m.num_faces(); ++f)
+    if (f != cell && f != cell + 1) holed.F.row(k++) = m.F.row(f);
+  std::vector<int> rim = vertices_near_openings(holed, 0);
+  std::sort(rim.begin(), rim.end());
+  EXPECT_EQ(rim, (std::vector<int>{5 * 11 + 5, 5 * 11 + 6, 6 * 11 + 5, 6 * 11 + 6}));
+  // One ring more: the cell's 4 × 4 block of vertices less its corners
+  // that no diagonal reaches (alternating diagonals: 12 or 14), and never
+  // the outer boundary.
+  const std::vector<int> ring1 = vertices_near_openings(holed, 1);
+  EXPECT_GT(ring1.size(), 4u);
+  EXPECT_LE(ring1.size(), 16u);
+  for (int v : ring1) {
+    const int i = v % 11, j = v / 11;
+    EXPECT_TRUE(i >= 4 && i <= 7 && j >= 4 && j <= 7) << v;
+  }
+  // A mesh whose only boundary is its outer cut has no openings.
+  EXPECT_TRUE(vertices_near_openings(m, 3).empty());
 }
 
 TEST(GenericModel, JawLineKeepsItsShapeOnABust) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/topology.h"
 
 namespace headforge::fit {
 
@@ -40,6 +41,30 @@ FitModel fit_model_from(const generic::GenericHead& head, const GenericModelOpti
       m.stiff_vertices.insert(m.stiff_vertices.end(), r->vertices.begin(), r->vertices.end());
   for (const generic::Landmark& l : a.landmarks) m.landmarks.push_back({l.name, l.point.face, l.point.bary});
   return m;
+}
+
+std::vector<int> vertices_near_openings(const TriMesh& control, int rings) {
+  const Topology topo = build_topology(control);
+  const auto& loops = topo.boundary_loops;
+  std::vector<char> mark(static_cast<size_t>(control.num_vertices()), 0);
+  if (loops.size() < 2) return {};
+  size_t outer = 0;
+  for (size_t i = 1; i < loops.size(); ++i)
+    if (loops[i].size() > loops[outer].size()) outer = i;
+  for (size_t i = 0; i < loops.size(); ++i)
+    if (i != outer)
+      for (int v : loops[i]) mark[v] = 1;
+  for (int r = 0; r < rings; ++r) {
+    std::vector<char> grown = mark;
+    for (int v = 0; v < control.num_vertices(); ++v)
+      if (mark[v])
+        for (const int* q = topo.ring_begin(v); q != topo.ring_end(v); ++q) grown[*q] = 1;
+    mark.swap(grown);
+  }
+  std::vector<int> out;
+  for (int v = 0; v < control.num_vertices(); ++v)
+    if (mark[v]) out.push_back(v);
+  return out;
 }
 
 }  // namespace headforge::fit

@@ -35,4 +35,13 @@ struct GenericModelOptions {
 /// a box names an unknown landmark.
 FitModel fit_model_from(const generic::GenericHead& head, const GenericModelOptions& options = {});
 
+/// For a template without annotations (a plain head mesh given as the
+/// generic model): the vertices of its openings' rims and `rings` rings
+/// around them, as FitModel::stiff_vertices. Openings are the boundary
+/// loops but the longest (the template's outer cut, e.g. at the neck):
+/// eyes and mouth, behind which a scan sees eyeballs, teeth and the mouth's
+/// inside that the template does not model, and which pull the lid and lip
+/// linings in when those are free (docs/fit.md, "Against the peers").
+std::vector<int> vertices_near_openings(const TriMesh& control, int rings);
+
 }  // namespace headforge::fit
