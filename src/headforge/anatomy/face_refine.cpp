@@ -62,17 +62,11 @@ RowMatX3d smooth_creases(const RowMatX3d& V, const RowMatX3i& F, const Topology&
       mark[static_cast<size_t>(topo.edges[e][0])] = mark[static_cast<size_t>(topo.edges[e][1])] = 1;
     }
   }
+  grow_by_rings(topo, mark, o.crease_rings);
   const auto ring_of = [&](int v) {
     return std::make_pair(topo.ring.begin() + topo.ring_offsets[static_cast<size_t>(v)],
                           topo.ring.begin() + topo.ring_offsets[static_cast<size_t>(v) + 1]);
   };
-  for (int ring = 0; ring < o.crease_rings; ++ring) {
-    std::vector<char> next = mark;
-    for (int v = 0; v < n; ++v)
-      if (mark[static_cast<size_t>(v)])
-        for (auto [it, end] = ring_of(v); it != end; ++it) next[static_cast<size_t>(*it)] = 1;
-    mark.swap(next);
-  }
   std::vector<int> free;
   for (int v = 0; v < n; ++v)
     if (mark[static_cast<size_t>(v)] && !topo.vertex_is_boundary[static_cast<size_t>(v)]) free.push_back(v);

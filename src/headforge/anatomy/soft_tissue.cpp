@@ -89,13 +89,7 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
     for (int w : inverted)
       for (int k = 0; k < 3; ++k) active[face.F(w, k)] = 1;
     const int rings = options.rings + it / grow_every;
-    for (int ring = 0; ring < rings; ++ring) {
-      std::vector<char> grown = active;
-      for (int v = 0; v < n; ++v)
-        if (active[v])
-          for (const int* p = topo.ring_begin(v); p != topo.ring_end(v); ++p) grown[*p] = 1;
-      active.swap(grown);
-    }
+    grow_by_rings(topo, active, rings);
     const RowMatX3d inner0 = r.prisms.inner;
     for (int v = 0; v < n; ++v) {
       if (!active[v] || topo.valence(v) == 0) continue;

@@ -216,4 +216,15 @@ Topology build_topology(const RowMatX3i& F, int nv) {
   return t;
 }
 
+void grow_by_rings(const Topology& topo, std::vector<char>& mark, int rings) {
+  const int n = static_cast<int>(mark.size());
+  for (int r = 0; r < rings; ++r) {
+    std::vector<char> grown = mark;
+    for (int v = 0; v < n; ++v)
+      if (mark[static_cast<size_t>(v)])
+        for (const int* q = topo.ring_begin(v); q != topo.ring_end(v); ++q) grown[static_cast<size_t>(*q)] = 1;
+    mark.swap(grown);
+  }
+}
+
 }  // namespace headforge

@@ -76,4 +76,9 @@ struct Topology {
 Topology build_topology(const RowMatX3i& faces, int num_vertices);
 inline Topology build_topology(const TriMesh& mesh) { return build_topology(mesh.F, mesh.num_vertices()); }
 
+/// Grows a vertex mask (one entry per vertex, nonzero = marked) by `rings`
+/// one-rings: after the call every vertex within `rings` edges of a vertex
+/// marked before is marked.
+void grow_by_rings(const Topology& topo, std::vector<char>& mark, int rings);
+
 }  // namespace headforge

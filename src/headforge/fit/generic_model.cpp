@@ -54,13 +54,7 @@ std::vector<int> vertices_near_openings(const TriMesh& control, int rings) {
   for (size_t i = 0; i < loops.size(); ++i)
     if (i != outer)
       for (int v : loops[i]) mark[v] = 1;
-  for (int r = 0; r < rings; ++r) {
-    std::vector<char> grown = mark;
-    for (int v = 0; v < control.num_vertices(); ++v)
-      if (mark[v])
-        for (const int* q = topo.ring_begin(v); q != topo.ring_end(v); ++q) grown[*q] = 1;
-    mark.swap(grown);
-  }
+  grow_by_rings(topo, mark, rings);
   std::vector<int> out;
   for (int v = 0; v < control.num_vertices(); ++v)
     if (mark[v]) out.push_back(v);
