@@ -46,6 +46,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
+#include "headforge/core/point_index.h"
 #include "headforge/fit/fit_scan.h"
 #include "headforge/fit/found_landmarks.h"
 #include "headforge/fit/generic_model.h"
@@ -56,6 +57,8 @@
 #include "headforge/io/file_util.h"
 #include "headforge/io/mesh_io.h"
 #include "headforge/scansim/scan_sim.h"
+#include "headforge/viz/colormap.h"
+#include "headforge/viz/render.h"
 
 namespace {
 
@@ -108,6 +111,11 @@ struct Measured {
     int region_count[kNumRegions] = {};
   };
   std::vector<StageCorr> stage_corr;
+  /// Covered face vertices whose true position has a scan point within
+  /// kObservedMm (the scanner saw them) and the others (holes, occlusion):
+  /// mean error and count at the finest level.
+  double face_observed = 0, face_unobserved = 0;
+  int face_observed_count = 0, face_unobserved_count = 0;
   double surface_mean_mm = 0, surface_max_mm = 0, surface_mean_pct = 0, surface_max_pct = 0;
   double scan_diagonal = 0;
   std::string stage_table;
@@ -267,6 +275,8 @@ void dump_far_points(const Context& ctx, const std::string& name, const PointClo
 
 
 constexpr double kCoveredMm = 2.0;
+/// A true face vertex counts as observed when a scan point lies this close.
+constexpr double kObservedMm = 1.5;
 
 /// --noisy-landmarks SIGMA (mm; < 0: off).
 double g_noisy_landmarks_mm = -1.0;
@@ -284,6 +294,51 @@ double g_exact_landmark_weight = 3.0;
 fit::LandmarkSource g_auto_source;
 /// --set drop_box=K: leave out feature box K (experiments; -1: none).
 int g_drop_box = -1;
+
+/// --dump: the true head coloured by the correspondence error of every ICT
+/// vertex at the finest level (magnitude, and the signed vertical and
+/// forward components in the head frame; uncovered vertices grey), front and
+/// side, as NAME_correspondence.png.
+template <class OnTruth>
+void dump_correspondence_picture(const Context& ctx, const std::string& name, const generic::IctHead& truth,
+                                 const std::vector<fit::LocatedPoint>& ict, const OnTruth& on_truth,
+                                 const Eigen::Matrix3d& head_from_truth) {
+  constexpr double kMaxMm = 4.0;
+  const int n = truth.skin.num_vertices();
+  RowMatX3d err = RowMatX3d::Zero(n, 3);
+  for (size_t i = 0; i < ict.size() && static_cast<int>(i) < n; ++i)
+    err.row(static_cast<int>(i)) =
+        (head_from_truth * (on_truth(ict[i].position) - truth.skin.V.row(static_cast<int>(i)).transpose())).transpose();
+  TriMesh head = truth.skin;
+  head.V = truth.skin.V * head_from_truth.transpose();
+  std::vector<viz::Image> rows;
+  for (int channel = 0; channel < 3; ++channel) {
+    viz::MeshStyle style;
+    RowMatX3d c(n, 3);
+    for (int i = 0; i < n; ++i) {
+      viz::Rgb rgb{128, 128, 128};
+      if (static_cast<size_t>(i) < ctx.covered.size() && ctx.covered[static_cast<size_t>(i)]) {
+        if (channel == 0)
+          rgb = viz::map_color(err.row(i).norm() / kMaxMm);
+        else
+          rgb = viz::map_color(0.5 + 0.5 * err(i, channel) / kMaxMm, viz::Colormap::Diverging);
+      }
+      c.row(i) << rgb.r / 255.0, rgb.g / 255.0, rgb.b / 255.0;
+    }
+    style.vertex_colors = c;
+    std::vector<viz::Image> views = {viz::render_mesh(head, viz::View::Front, 420, style),
+                                     viz::render_mesh(head, viz::View::Left, 420, style)};
+    views.push_back(channel == 0 ? viz::colorbar(0, kMaxMm, "error (mm)", viz::Colormap::Viridis, 400)
+                                 : viz::colorbar(-kMaxMm, kMaxMm, channel == 1 ? "error up (mm)" : "error forward (mm)",
+                                                 viz::Colormap::Diverging, 400));
+    rows.push_back(viz::hstack(views));
+  }
+  std::string file = name;
+  for (char& ch : file)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  std::filesystem::create_directories(g_dump_dir);
+  viz::write_png(viz::vstack(rows), g_dump_dir / (file + "_correspondence.png"));
+}
 
 /// Fits `cloud` (the scan, possibly moved by scan_from_truth: scan =
 /// M · truth coordinates) and measures it against the true head.
@@ -466,6 +521,24 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
   RowMatX3d inl(to_truth.num_found, 3);
   for (int i = 0, k = 0; i < cloud.size(); ++i)
     if (to_truth.face(i) >= 0) inl.row(k++) = P.row(i);
+  {
+    const PointIndex scan_index(P);
+    for (size_t i = 0; i < ict.size() && static_cast<int>(i) < kFaceEnd; ++i) {
+      if (!ctx.covered[i]) continue;
+      const Eigen::Vector3d t = truth.skin.V.row(static_cast<int>(i)).transpose();
+      const double e = (on_truth(ict[i].position) - t).norm();
+      if (scan_index.nearest(t).sq_distance <= kObservedMm * kObservedMm) {
+        m.face_observed += e;
+        ++m.face_observed_count;
+      } else {
+        m.face_unobserved += e;
+        ++m.face_unobserved_count;
+      }
+    }
+    m.face_observed /= std::max(1, m.face_observed_count);
+    m.face_unobserved /= std::max(1, m.face_unobserved_count);
+  }
+  if (!g_dump_dir.empty()) dump_correspondence_picture(ctx, name, truth, ict, on_truth, head_from_truth);
   TriMesh fin_mm = finest;
   for (int i = 0; i < fin_mm.num_vertices(); ++i) fin_mm.V.row(i) = on_truth(finest.V.row(i).transpose()).transpose();
   const MeshIndex fit_index(fin_mm);
@@ -526,6 +599,9 @@ void print_row(const Measured& m) {
 TriMesh skin_only(const generic::IctHead& h) { return h.skin; }
 
 void print_stage_correspondence(const Measured& m) {
+  std::cout << "covered face, finest level: observed by the scan (a scan point within " << fmt(kObservedMm, 1)
+            << " mm of the true vertex) " << fmt(m.face_observed) << " mm over " << m.face_observed_count
+            << " vertices, unobserved " << fmt(m.face_unobserved) << " mm over " << m.face_unobserved_count << "\n";
   if (m.stage_corr.empty()) return;
   std::cout << "correspondence after each stage (covered vertices, mm; per region: mean error, and the mean error "
                "vector in the head frame x left / y up / z forward):\n";
