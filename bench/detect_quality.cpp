@@ -10,7 +10,7 @@
 //
 //   build/bin/detect_quality [--ict DIR] [--heads N] [--points N] [--first-seed S] [--size PX]
 //                            [--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE]
-//                            [--close-gaps MM] [--jitter F] [--no-adaptive] [--no-fill-backproject] [--blur PX]
+//                            [--views Y:P,Y:P,...] [--lights R:U,R:U,...] [--view-mean] [--close-gaps MM] [--jitter F] [--no-adaptive] [--no-fill-backproject] [--blur PX]
 //                            [--offsets FILE] [--calibrate [--write-offsets FILE]]
 //
 // --calibrate runs without offsets and prints (and writes) each point's mean
@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "command_line.h"
+#include "detector_options.h"
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
@@ -84,6 +85,11 @@ int main(int argc, char** argv) {
     else if (a == "--no-fill-backproject") dopt.backproject_closed_gaps = false;
     else if (a == "--blur") dopt.shading_blur_px = std::stod(next());
     else if (a == "--no-detector") dopt.use_face_detector = false;
+    else if (a == "--views") dopt.views = bench::parse_views(next());
+    else if (a == "--lights") {
+      dopt.lights.clear();
+      for (const Eigen::Vector2d& xy : bench::parse_views(next())) dopt.lights.emplace_back(xy.x(), xy.y(), 1.0);
+    } else if (a == "--view-mean") dopt.view_median = false;
     else if (a == "--images") images = next();
     else if (a == "--calibrate") calibrate = true;
     else if (a == "--offsets") offsets_in = next();
@@ -91,7 +97,8 @@ int main(int argc, char** argv) {
     else if (a == "--json") json_path = next();
     else {
       std::cerr << "usage: detect_quality [--ict DIR] [--heads N] [--points N] [--first-seed S] [--size PX] "
-                   "[--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE] [--close-gaps MM] "
+                   "[--face-fraction F] [--no-mirror] [--no-detector] [--images DIR] [--json FILE] [--views Y:P,...] [--lights R:U,...] "
+                   "[--view-mean] [--close-gaps MM] "
                    "[--jitter F] [--no-adaptive] [--no-fill-backproject] [--blur PX] [--offsets FILE] "
                    "[--calibrate [--write-offsets FILE]]\n";
       return 1;
@@ -107,21 +114,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!offsets_in.empty()) {
-    // The table's form (landmark_offsets.inc): 68 rows {x, y, z}, // comments.
-    std::ifstream f(offsets_in);
-    std::string line, text;
-    while (std::getline(f, line)) text += line.substr(0, line.find("//")) + " ";
-    for (char& c : text)
-      if (c == '{' || c == '}' || c == ',') c = ' ';
-    std::istringstream in(text);
-    std::vector<double> v;
-    for (double x; in >> x;) v.push_back(x);
-    if (v.size() != 3 * detect::kFaceLandmarkCount) {
-      std::cerr << "detect_quality: " << offsets_in << " does not hold 68 offsets\n";
+    try {
+      dopt.offsets = bench::read_offsets_table(offsets_in);
+    } catch (const std::exception& e) {
+      std::cerr << "detect_quality: " << e.what() << "\n";
       return 1;
     }
-    dopt.offsets.clear();
-    for (int i = 0; i < detect::kFaceLandmarkCount; ++i) dopt.offsets.emplace_back(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
   }
   if (calibrate) dopt.offsets.clear();
   std::vector<Eigen::Vector3d> signed_sum(detect::kFaceLandmarkCount, Eigen::Vector3d::Zero());
@@ -143,6 +141,7 @@ int main(int argc, char** argv) {
     std::cout << "| head | stage 1 s | detect s (render / face / predict) | face found | valid | all 68 | jaw | brows | "
                  "nose | eyes | mouth | stage-1 generic landmarks, all 68 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     int invalid_total = 0;
+    std::vector<double> head_bias_sum(detect::kLandmarkGroupCount, 0.0);
     std::vector<Eigen::Vector3d> bias(detect::kLandmarkGroupCount, Eigen::Vector3d::Zero());
     std::vector<int> bias_n(detect::kLandmarkGroupCount, 0);
     std::vector<Eigen::Vector3d> abs_err(detect::kLandmarkGroupCount, Eigen::Vector3d::Zero());
@@ -164,6 +163,8 @@ int main(int argc, char** argv) {
       const detect::FaceLandmarkResult r = detector.detect(cloud, align.transform, generic68);
       std::vector<std::vector<double>> ge(detect::kLandmarkGroupCount), gb(detect::kLandmarkGroupCount);
       std::vector<double> ae, ab;
+      std::vector<Eigen::Vector3d> head_bias(detect::kLandmarkGroupCount, Eigen::Vector3d::Zero());
+      std::vector<int> head_bias_n(detect::kLandmarkGroupCount, 0);
       nlohmann::json per = nlohmann::json::array();
       for (int i = 0; i < detect::kFaceLandmarkCount; ++i) {
         const Eigen::Vector3d truth = person.head.skin.V.row(person.head.landmarks68[static_cast<size_t>(i)]).transpose();
@@ -189,6 +190,8 @@ int main(int argc, char** argv) {
             scatter_err.emplace_back(l.scatter_px / r.camera.pixels_per_unit, e);
           }
           ++bias_n[static_cast<size_t>(g)];
+          head_bias[static_cast<size_t>(g)] += Eigen::Vector3d(d.dot(r.camera.right), d.dot(r.camera.up), -d.dot(r.camera.view));
+          ++head_bias_n[static_cast<size_t>(g)];
           // In generic units (the offsets' units).
           const double sc = std::cbrt(std::abs(align.transform.topLeftCorner<3, 3>().determinant()));
           signed_sum[static_cast<size_t>(i)] +=
@@ -212,6 +215,17 @@ int main(int argc, char** argv) {
                 << (r.face_detected ? "yes" : "no") << " | " << r.valid_count << " | " << cell(stats(ae));
       for (int g = 0; g < detect::kLandmarkGroupCount; ++g) std::cout << " | " << cell(stats(ge[static_cast<size_t>(g)]));
       std::cout << " | " << cell(stats(ab)) << " |\n";
+      // The group's mean error vector on this head (what a fit cannot
+      // average away), and its length summed over the heads.
+      std::cout << "    mean error vector (right / up / toward the camera, mm):";
+      for (int g = 0; g < detect::kLandmarkGroupCount; ++g)
+        if (head_bias_n[static_cast<size_t>(g)] > 0) {
+          const Eigen::Vector3d b = head_bias[static_cast<size_t>(g)] / head_bias_n[static_cast<size_t>(g)];
+          head_bias_sum[static_cast<size_t>(g)] += b.norm() / heads;
+          std::cout << " " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << " (" << fmt(b.x(), 1)
+                    << "," << fmt(b.y(), 1) << "," << fmt(b.z(), 1) << ")";
+        }
+      std::cout << "\n";
       if (!images.empty()) {
         viz::write_png(r.image, std::filesystem::path(images) / ("head" + std::to_string(h) + ".png"));
         // The brows and eyes, enlarged: detected (green) and true (blue) points, joined.
@@ -260,6 +274,11 @@ int main(int argc, char** argv) {
       std::cout << "  " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << ": " << fmt(b.x())
                 << " / " << fmt(b.y()) << " / " << fmt(b.z()) << "\n";
     }
+    std::cout << "\nPer-head bias (length of the group's mean error vector on a head, mean over the heads, mm):";
+    for (int g = 0; g < detect::kLandmarkGroupCount; ++g)
+      std::cout << " " << detect::landmark_group_name(static_cast<detect::LandmarkGroup>(g)) << " "
+                << fmt(head_bias_sum[static_cast<size_t>(g)]);
+    std::cout << "\n";
     std::cout << "\nMean absolute error per group in the picture's frame (right / up / along the view, mm):\n";
     for (int g = 0; g < detect::kLandmarkGroupCount; ++g) {
       const Eigen::Vector3d b = abs_err[static_cast<size_t>(g)] / std::max(1, bias_n[static_cast<size_t>(g)]);

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "command_line.h"
+#include "detector_options.h"
 #include "error_stats.h"
 #include "headforge/core/build_paths.h"
 #include "headforge/core/errors.h"
@@ -633,6 +634,7 @@ int main(int argc, char** argv) {
   scansim::Preset preset = scansim::Preset::Typical;
   fit::FitOptions fo;
   fit::FoundLandmarkOptions flo;
+  detect::FaceLandmarkOptions detector_options;  // the default detector's options (--detector-*, --auto-landmark-groups)
   std::vector<std::pair<std::string, double>> scan_set;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -651,19 +653,23 @@ int main(int argc, char** argv) {
     // (the floor of the method: the generic head asset was made from it).
     else if (a == "--neutral") neutral_shape = true;
     else if (a == "--preset") preset = scansim::parse_preset(next());
-    else if (a == "--auto-landmarks" || a == "--auto-landmark-groups") {
+    else if (a == "--auto-landmarks") {
+    } else if (a == "--auto-landmark-groups") {
       // --auto-landmark-groups W0,W1,W2,W3,W4: the groups' weights (jaw, brows, nose, eyes, mouth).
-      detect::FaceLandmarkOptions lo;
-      if (a == "--auto-landmark-groups") {
-        std::stringstream ss(next());
-        std::string item;
-        for (int g = 0; g < detect::kLandmarkGroupCount && std::getline(ss, item, ','); ++g)
-          lo.group_weights[static_cast<size_t>(g)] = std::stod(item);
-      }
-      std::string why;
-      g_auto_source = fit::default_facial_landmark_source(&why, lo, flo);
-      if (!g_auto_source) std::cout << "fit_quality: " << why << "\n";
+      std::stringstream ss(next());
+      std::string item;
+      for (int g = 0; g < detect::kLandmarkGroupCount && std::getline(ss, item, ','); ++g)
+        detector_options.group_weights[static_cast<size_t>(g)] = std::stod(item);
     }
+    // The detector's views (yaw:pitch,… degrees), lights (right:up,…),
+    // view combination and offsets table (as detect_quality's --views,
+    // --lights, --view-mean, --offsets).
+    else if (a == "--detector-views") detector_options.views = bench::parse_views(next());
+    else if (a == "--detector-lights") {
+      detector_options.lights.clear();
+      for (const Eigen::Vector2d& xy : bench::parse_views(next())) detector_options.lights.emplace_back(xy.x(), xy.y(), 1.0);
+    } else if (a == "--detector-view-mean") detector_options.view_median = false;
+    else if (a == "--detector-offsets") detector_options.offsets = bench::read_offsets_table(next());
     else if (a == "--scan-set") {
       // Experiments on the typical scans: --scan-set NAME=VALUE (chin, ears, hair, noise, outliers, misreg).
       const std::string kv = next();
@@ -711,14 +717,14 @@ int main(int argc, char** argv) {
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
   }
   if (!no_auto && !g_auto_source && g_noisy_landmarks_mm < 0.0) {
     // The fit's default (as `headforge fit`): the facial landmark detector.
     std::string why;
-    g_auto_source = fit::default_facial_landmark_source(&why, {}, flo);
+    g_auto_source = fit::default_facial_landmark_source(&why, detector_options, flo);
     if (!g_auto_source) std::cout << "fit_quality: " << why << "\n";
   }
   if (!std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {

@@ -91,6 +91,8 @@ void register_landmarks_command(CLI::App& app, CliContext& ctx) {
                               {"spread_px", l.spread_px},
                               {"scatter_px", l.scatter_px},
                               {"uncertainty", l.uncertainty},
+                              {"views", l.views},
+                              {"view_spread", l.view_spread},
                               {"interpolated", l.interpolated}};
           if (l.valid) p["position"] = {l.position.x(), l.position.y(), l.position.z()};
           pts.push_back(p);

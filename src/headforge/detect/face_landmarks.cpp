@@ -5,6 +5,8 @@
 #include <dlib/image_transforms.h>
 #include <dlib/serialize.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -79,6 +81,13 @@ void check_options(const FaceLandmarkOptions& o) {
     throw InvalidInput("face landmarks: offsets must be empty or 68");
   for (const Eigen::Vector3d& v : o.offsets)
     if (!v.allFinite()) throw InvalidInput("face landmarks: offsets must be finite");
+  if (o.lights.empty()) throw InvalidInput("face landmarks: at least one light is needed");
+  for (const Eigen::Vector3d& l : o.lights)
+    if (!l.allFinite() || !(l.z() > 0.0)) throw InvalidInput("face landmarks: the lights must be on the camera's side");
+  if (o.views.empty()) throw InvalidInput("face landmarks: at least one view is needed");
+  for (const Eigen::Vector2d& v : o.views)
+    if (!v.allFinite() || std::abs(v.x()) > 60.0 || std::abs(v.y()) > 60.0)
+      throw InvalidInput("face landmarks: view angles must be finite and within ±60°");
   for (double w : o.group_weights)
     if (!(w >= 0.0) || !std::isfinite(w)) throw InvalidInput("face landmarks: group weights must be finite and >= 0");
   if (!o.generic_up.allFinite() || !o.generic_forward.allFinite() || o.generic_up.norm() == 0.0 ||
@@ -292,79 +301,28 @@ FaceLandmarkDetector& FaceLandmarkDetector::operator=(FaceLandmarkDetector&&) no
 const FaceLandmarkOptions& FaceLandmarkDetector::options() const { return impl_->options; }
 double FaceLandmarkDetector::load_seconds() const { return impl_->load_seconds; }
 
-FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
-                                                const RowMatX3d& generic_landmarks68) const {
-  const FaceLandmarkOptions& o = impl_->options;
-  const auto t_start = Clock::now();
-  FaceLandmarkResult result;
-  if (scan.size() < o.min_points)
-    throw InvalidInput("the scan has " + std::to_string(scan.size()) + " points; facial landmark detection needs at least " +
-                       std::to_string(o.min_points));
-  if (!scan.P.allFinite()) throw InvalidInput("the scan has non-finite point coordinates");
-  if (generic_landmarks68.rows() != kFaceLandmarkCount || !generic_landmarks68.allFinite())
-    throw InvalidInput("face landmarks: the generic landmarks must be 68 finite points");
-  if (!generic_to_scan.allFinite()) throw InvalidInput("face landmarks: the head pose is not finite");
-  const Eigen::Matrix3d A = generic_to_scan.topLeftCorner<3, 3>();
-  const Eigen::Vector3d tr = generic_to_scan.topRightCorner<3, 1>();
-  const double det = A.determinant();
-  if (!(std::abs(det) > 0.0) || !std::isfinite(det)) throw InvalidInput("face landmarks: the head pose is singular");
-  const double scale = std::cbrt(std::abs(det));  // scan units per generic unit
+namespace {
 
-  // ---- camera ----
-  FaceCamera& cam = result.camera;
-  const Eigen::Vector3d up = (A * o.generic_up.normalized()).normalized();
-  Eigen::Vector3d fwd = A * o.generic_forward.normalized();
-  fwd = (fwd - fwd.dot(up) * up).normalized();
-  if (!up.allFinite() || !fwd.allFinite()) throw InvalidInput("face landmarks: the head pose is singular");
-  cam.up = up;
-  cam.view = -fwd;
-  cam.right = cam.view.cross(cam.up);
-  cam.size = o.image_size;
-  RowMatX3d lm_scan(kFaceLandmarkCount, 3);
-  for (int i = 0; i < kFaceLandmarkCount; ++i)
-    lm_scan.row(i) = (A * generic_landmarks68.row(i).transpose() + tr).transpose();
-  cam.center = lm_scan.colwise().mean().transpose();
-  double xmin = kInf, xmax = -kInf;
-  for (int i = 0; i < kFaceLandmarkCount; ++i) {
-    const double x = (lm_scan.row(i).transpose() - cam.center).dot(cam.right);
-    xmin = std::min(xmin, x);
-    xmax = std::max(xmax, x);
-  }
-  if (!(xmax - xmin > 0.0)) throw InvalidInput("face landmarks: the generic landmarks have no width");
-  cam.pixels_per_unit = o.face_fraction * o.image_size / (xmax - xmin);
-  // Projected rectangle of the generic landmarks.
-  Eigen::Vector4d proj_rect(kInf, kInf, -kInf, -kInf);
-  for (int i = 0; i < kFaceLandmarkCount; ++i) {
-    const Eigen::Vector3d s = cam.project(lm_scan.row(i).transpose());
-    proj_rect[0] = std::min(proj_rect[0], s.x());
-    proj_rect[1] = std::min(proj_rect[1], s.y());
-    proj_rect[2] = std::max(proj_rect[2], s.x());
-    proj_rect[3] = std::max(proj_rect[3], s.y());
-  }
+/// Splat radius (scan units) and outlier flag of every scan point, from
+/// the distances to their 6 nearest neighbours: computed once per scan and
+/// shared by every view.
+struct SplatSizes {
+  std::vector<double> radius;  ///< scan units (pixel radius: max(0.75, radius × pixels per unit))
+  std::vector<char> outlier;
+  double median_radius = 0.0;  ///< splat_spacings × the median 6th-neighbour distance
+};
 
-  // ---- render ----
-  auto t = Clock::now();
-  const int n = o.image_size;
-  const size_t N = static_cast<size_t>(n) * n;
-  // Sample spacing and isolated points (outliers) from the 6 nearest neighbours.
+SplatSizes splat_sizes(const PointCloud& scan, const FaceLandmarkOptions& o) {
+  SplatSizes s;
   const int k = std::min(7, scan.size());
   const PointIndex index(scan.P);
   const KnnResult knn = index.knn(scan.P, k);
-  std::vector<double> far(static_cast<size_t>(scan.size())), nearest(static_cast<size_t>(scan.size()));
-  for (int i = 0; i < scan.size(); ++i) {
-    far[static_cast<size_t>(i)] = std::sqrt(knn.sq_distances(i, k - 1));
-    nearest[static_cast<size_t>(i)] = std::sqrt(knn.sq_distances(i, std::min(1, k - 1)));
-  }
-  result.spacing_seconds = seconds_since(t);
+  std::vector<double> far(static_cast<size_t>(scan.size()));
+  for (int i = 0; i < scan.size(); ++i) far[static_cast<size_t>(i)] = std::sqrt(knn.sq_distances(i, k - 1));
   std::vector<double> sorted = far;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
   const double median_far = sorted[sorted.size() / 2];
-  sorted = nearest;
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
-  const double spacing = sorted[sorted.size() / 2];
-  (void)spacing;
-  const double radius_px = std::max(0.75, o.splat_spacings * median_far * cam.pixels_per_unit);
-  result.splat_radius_px = radius_px;
+  s.median_radius = o.splat_spacings * median_far;
   // Per-point splat radius and outliers. Fixed: every point gets the median
   // spacing, and a point whose 6th neighbour is farther than 4× the median
   // is an outlier. Adaptive (scans of uneven density, e.g. meshes whose
@@ -373,11 +331,11 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
   // least the global median), and a point is an outlier when its own
   // distance exceeds 4× that of its neighbourhood or that exceeds
   // `max_splat_spacings` × the median.
-  std::vector<double> point_radius(static_cast<size_t>(scan.size()), radius_px);
-  std::vector<char> outlier(static_cast<size_t>(scan.size()), 0);
+  s.radius.assign(static_cast<size_t>(scan.size()), s.median_radius);
+  s.outlier.assign(static_cast<size_t>(scan.size()), 0);
   for (int i = 0; i < scan.size(); ++i) {
     if (!o.adaptive_splats) {
-      outlier[static_cast<size_t>(i)] = far[static_cast<size_t>(i)] > 4.0 * median_far;
+      s.outlier[static_cast<size_t>(i)] = far[static_cast<size_t>(i)] > 4.0 * median_far;
       continue;
     }
     double nb[8];
@@ -388,29 +346,50 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     // Isolated from its neighbourhood, or in a neighbourhood far sparser
     // than any scanned surface (the scanner's outliers, spread through the
     // volume, are each other's neighbours).
-    outlier[static_cast<size_t>(i)] = far[static_cast<size_t>(i)] > 4.0 * std::max(local, median_far) ||
-                                      local > o.max_splat_spacings * median_far;
-    const double sp = std::max(local, median_far);
-    point_radius[static_cast<size_t>(i)] = std::max(0.75, o.splat_spacings * sp * cam.pixels_per_unit);
+    s.outlier[static_cast<size_t>(i)] = far[static_cast<size_t>(i)] > 4.0 * std::max(local, median_far) ||
+                                        local > o.max_splat_spacings * median_far;
+    s.radius[static_cast<size_t>(i)] = o.splat_spacings * std::max(local, median_far);
   }
+  return s;
+}
+
+/// One rendered view: the depth buffers and the picture.
+struct ViewRender {
+  std::vector<double> smooth;        ///< smoothed, gap-closed depth
+  std::vector<int> owner;            ///< point whose splat is nearest
+  std::vector<int> centre;           ///< nearest point whose centre falls in the pixel
+  std::vector<double> centre_depth;  ///< its depth
+  viz::Image render;
+  double radius_px = 0.0;  ///< the median splat radius in pixels
+  int splatted = 0;
+};
+
+double pixel_radius(double r_units, const FaceCamera& cam) { return std::max(0.75, r_units * cam.pixels_per_unit); }
+
+ViewRender render_view(const PointCloud& scan, const SplatSizes& sizes, const FaceCamera& cam,
+                       const FaceLandmarkOptions& o, double scale) {
+  ViewRender v;
+  const int n = cam.size;
+  const size_t N = static_cast<size_t>(n) * n;
+  v.radius_px = pixel_radius(sizes.median_radius, cam);
   std::vector<double> depth(N, kInf);
-  std::vector<int> owner(N, -1);  // point whose splat is nearest
-  std::vector<int> centre(N, -1);  // nearest point whose centre falls in the pixel
-  std::vector<double> centre_depth(N, kInf);
-  const int r = static_cast<int>(std::ceil(radius_px));
+  v.owner.assign(N, -1);
+  v.centre.assign(N, -1);
+  v.centre_depth.assign(N, kInf);
+  const int r = static_cast<int>(std::ceil(v.radius_px));
   for (int i = 0; i < scan.size(); ++i) {
-    if (outlier[static_cast<size_t>(i)]) continue;
-    const double rad = point_radius[static_cast<size_t>(i)];
+    if (sizes.outlier[static_cast<size_t>(i)]) continue;
+    const double rad = pixel_radius(sizes.radius[static_cast<size_t>(i)], cam);
     const int ri = static_cast<int>(std::ceil(rad));
     const Eigen::Vector3d s = cam.project(scan.P.row(i).transpose());
     const int cx = static_cast<int>(std::floor(s.x())), cy = static_cast<int>(std::floor(s.y()));
     if (cx < -ri || cy < -ri || cx >= n + ri || cy >= n + ri) continue;
-    ++result.splatted_points;
+    ++v.splatted;
     if (cx >= 0 && cy >= 0 && cx < n && cy < n) {
       const size_t c = static_cast<size_t>(cy) * n + cx;
-      if (s.z() < centre_depth[c]) {
-        centre_depth[c] = s.z();
-        centre[c] = i;
+      if (s.z() < v.centre_depth[c]) {
+        v.centre_depth[c] = s.z();
+        v.centre[c] = i;
       }
     }
     for (int y = std::max(0, cy - ri); y <= std::min(n - 1, cy + ri); ++y)
@@ -420,11 +399,11 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
         const size_t p = static_cast<size_t>(y) * n + x;
         if (s.z() < depth[p]) {
           depth[p] = s.z();
-          owner[p] = i;
+          v.owner[p] = i;
         }
       }
   }
-  if (result.splatted_points == 0) throw ProcessingError("face landmarks: no scan point falls into the face picture");
+  if (v.splatted == 0) throw ProcessingError("face landmarks: no scan point falls into the face picture");
   const double tol = o.depth_tolerance_mm * scale;
   // Visibility: where the splats leave a gap, the far side of the head shows
   // through; a pixel much deeper than the nearest surface around it is such a
@@ -447,17 +426,27 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     for (size_t p = 0; p < N; ++p)
       if (std::isfinite(depth[p]) && depth[p] > localmin[p] + 4.0 * tol) {
         depth[p] = kInf;
-        owner[p] = -1;
+        v.owner[p] = -1;
       }
   }
   // Shading: normals of the smoothed depth buffer.
-  std::vector<double> smooth = blur_depth(depth, n, o.shading_blur_px);
+  v.smooth = blur_depth(depth, n, o.shading_blur_px);
   const int gap_passes = static_cast<int>(std::ceil(0.5 * o.close_gaps_mm * scale * cam.pixels_per_unit));
-  if (gap_passes > 0) close_gaps(smooth, n, gap_passes);
+  if (gap_passes > 0) close_gaps(v.smooth, n, gap_passes);
+  return v;
+}
+
+/// The picture of a rendered view: its smoothed depth shaded by its own
+/// normals (Lambert, light from `light_dir` in the picture frame), in the
+/// scan's colours when it has them.
+viz::Image shade_view(const ViewRender& v, const PointCloud& scan, const FaceCamera& cam, const FaceLandmarkOptions& o,
+                      double scale, const Eigen::Vector3d& light_dir) {
+  const int n = cam.size;
+  const double tol = o.depth_tolerance_mm * scale;
   const bool colours = o.use_colors && scan.has_colors();
-  const Eigen::Vector3d light = Eigen::Vector3d(-0.2, 0.5, 1.0).normalized();  // camera frame: right, up, toward
+  const Eigen::Vector3d light = light_dir.normalized();  // camera frame: right, up, toward
   viz::Image render(n, n, viz::Rgb{30, 30, 30});
-  auto dz = [&](int x, int y) { return smooth[static_cast<size_t>(y) * n + x]; };
+  auto dz = [&](int x, int y) { return v.smooth[static_cast<size_t>(y) * n + x]; };
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
       const double d0 = dz(x, y);
@@ -479,24 +468,127 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
       const Eigen::Vector3d nrm = Eigen::Vector3d(gx, -gy, 1.0).normalized();
       const double shade = 0.12 + 0.88 * std::max(0.0, nrm.dot(light));
       Eigen::Vector3d base(225.0, 190.0, 165.0);
-      const int own = owner[static_cast<size_t>(y) * n + x];
+      const int own = v.owner[static_cast<size_t>(y) * n + x];
       if (colours && own >= 0) base = 255.0 * scan.C.row(own).transpose();
       const double f = colours ? 0.35 + 0.65 * shade : shade;
       render.set(x, y, to_rgb(base.x() * f, base.y() * f, base.z() * f));
     }
-  result.render_seconds = seconds_since(t);
+  return render;
+}
 
-  // ---- face rectangle ----
-  t = Clock::now();
+/// The predictor's points on one view (pixels, mean of all predictions).
+struct ViewPrediction {
+  Eigen::Vector4d rectangle = Eigen::Vector4d::Zero();
+  bool face_detected = false;
+  std::vector<Eigen::Vector2d> px;
+  std::vector<double> spread_px, scatter_px;
+  std::vector<std::string> warnings;
+  double detect_seconds = 0.0, predict_seconds = 0.0;
+};
+
+/// The landmark at a predicted pixel, back-projected onto the scan (not
+/// corrected by the offsets).
+struct BackProjected {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  bool valid = false, interpolated = false;
+};
+
+BackProjected back_project(const ViewRender& v, const SplatSizes& sizes, const FaceCamera& cam, const Eigen::Vector2d& pixel,
+                           const FaceLandmarkOptions& o, double scale) {
+  BackProjected b;
+  const int n = cam.size;
+  const double tol = o.depth_tolerance_mm * scale;
+  std::vector<double> depths;
+  const int cx = static_cast<int>(std::floor(pixel.x())), cy = static_cast<int>(std::floor(pixel.y()));
+  const bool inside = cx >= 0 && cy >= 0 && cx < n && cy < n;
+  const size_t pc = inside ? static_cast<size_t>(cy) * n + cx : 0;
+  // At least the splat radius of the point under the landmark: on sparse
+  // scans a pixel's own point may be a splat away.
+  const double own_radius =
+      inside && v.owner[pc] >= 0 ? pixel_radius(sizes.radius[static_cast<size_t>(v.owner[pc])], cam) : v.radius_px;
+  const double bradius = std::max(o.backproject_radius_px, own_radius);
+  const int br = static_cast<int>(std::ceil(bradius));
+  for (int y = cy - br; y <= cy + br; ++y)
+    for (int x = cx - br; x <= cx + br; ++x) {
+      if (x < 0 || y < 0 || x >= n || y >= n) continue;
+      const double dx = x + 0.5 - pixel.x(), dy = y + 0.5 - pixel.y();
+      if (dx * dx + dy * dy > bradius * bradius) continue;
+      const size_t p = static_cast<size_t>(y) * n + x;
+      if (v.centre[p] >= 0 && std::isfinite(v.smooth[p]) && std::abs(v.centre_depth[p] - v.smooth[p]) <= tol)
+        depths.push_back(v.centre_depth[p]);
+    }
+  double d = kInf;
+  if (!depths.empty()) {
+    std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
+    d = depths[depths.size() / 2];
+  } else if (o.backproject_closed_gaps && inside && std::isfinite(v.smooth[pc])) {
+    // A gap closed in the picture: its depth is interpolated from around it.
+    d = v.smooth[pc];
+    b.interpolated = true;
+  }
+  if (std::isfinite(d)) {
+    b.position = cam.unproject(pixel.x(), pixel.y(), d);
+    b.valid = true;
+  }
+  return b;
+}
+
+/// The camera of a view turned by yaw (about the head's up, positive: the
+/// camera moves to the subject's left) and pitch (about the picture's
+/// right axis, positive: the camera moves up), both in degrees.
+FaceCamera turned_camera(const FaceCamera& front, double yaw_deg, double pitch_deg) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw_deg * kDeg, front.up) *
+                             Eigen::AngleAxisd(-pitch_deg * kDeg, front.right)).toRotationMatrix();
+  FaceCamera c = front;
+  c.up = R * front.up;
+  c.view = R * front.view;
+  c.right = c.view.cross(c.up);
+  return c;
+}
+
+/// The front camera of the head pose: up and facing directions of the
+/// generic model mapped by A, centred on the placed generic landmarks.
+FaceCamera front_camera(const Eigen::Matrix3d& A, const RowMatX3d& lm_scan, const FaceLandmarkOptions& o) {
+  FaceCamera cam;
+  const Eigen::Vector3d up = (A * o.generic_up.normalized()).normalized();
+  Eigen::Vector3d fwd = A * o.generic_forward.normalized();
+  fwd = (fwd - fwd.dot(up) * up).normalized();
+  if (!up.allFinite() || !fwd.allFinite()) throw InvalidInput("face landmarks: the head pose is singular");
+  cam.up = up;
+  cam.view = -fwd;
+  cam.right = cam.view.cross(cam.up);
+  cam.size = o.image_size;
+  cam.center = lm_scan.colwise().mean().transpose();
+  double xmin = kInf, xmax = -kInf;
+  for (int i = 0; i < kFaceLandmarkCount; ++i) {
+    const double x = (lm_scan.row(i).transpose() - cam.center).dot(cam.right);
+    xmin = std::min(xmin, x);
+    xmax = std::max(xmax, x);
+  }
+  if (!(xmax - xmin > 0.0)) throw InvalidInput("face landmarks: the generic landmarks have no width");
+  cam.pixels_per_unit = o.face_fraction * o.image_size / (xmax - xmin);
+  return cam;
+}
+
+/// The face rectangle on a picture (dlib's face detector, the detection
+/// overlapping the projected rectangle best; else that rectangle) and the
+/// predictor's 68 points in it.
+ViewPrediction predict_points(const viz::Image& render, const Eigen::Vector4d& proj_rect,
+                              const dlib::shape_predictor& predictor, dlib::frontal_face_detector& face_detector,
+                              const FaceLandmarkOptions& o) {
+  ViewPrediction out;
+  auto t = Clock::now();
+  const int n = render.width();
   dlib::array2d<dlib::rgb_pixel> img(n, n);
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
       const viz::Rgb c = render.at(x, y);
       img[y][x] = dlib::rgb_pixel(c.r, c.g, c.b);
     }
-  result.rectangle = proj_rect;
+  out.rectangle = proj_rect;
   if (o.use_face_detector) {
-    const std::vector<dlib::rectangle> faces = impl_->face_detector(img);
+    const std::vector<dlib::rectangle> faces = face_detector(img);
     double best = 0.0;
     for (const dlib::rectangle& f : faces) {
       const Eigen::Vector4d rf(static_cast<double>(f.left()), static_cast<double>(f.top()),
@@ -504,20 +596,19 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
       const double ov = overlap(rf, proj_rect);
       if (ov >= o.min_detection_overlap && ov > best) {
         best = ov;
-        result.rectangle = rf;
-        result.face_detected = true;
+        out.rectangle = rf;
+        out.face_detected = true;
       }
     }
-    if (!result.face_detected)
-      result.warnings.push_back(faces.empty() ? "no face found on the render; using the generic head's landmarks' rectangle"
-                                              : "the faces found on the render are not where the generic head's face is; "
-                                                "using its landmarks' rectangle");
+    if (!out.face_detected)
+      out.warnings.push_back(faces.empty() ? "no face found on the render; using the generic head's landmarks' rectangle"
+                                           : "the faces found on the render are not where the generic head's face is; "
+                                             "using its landmarks' rectangle");
   }
-  result.detect_seconds = seconds_since(t);
+  out.detect_seconds = seconds_since(t);
 
-  // ---- shape prediction ----
   t = Clock::now();
-  const Eigen::Vector4d& rc = result.rectangle;
+  const Eigen::Vector4d& rc = out.rectangle;
   // The predictor runs on the rectangle and on copies of it shifted by
   // ±jitter (a 3×3 grid), on the picture and (mirror_average) on its mirror
   // image; the points are the mean of all predictions. Averaging removes
@@ -541,7 +632,7 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
   for (const Eigen::Vector2d& sh : shifts) {
     const dlib::rectangle rect(std::lround(rc[0] + sh.x()), std::lround(rc[1] + sh.y()), std::lround(rc[2] + sh.x()),
                                std::lround(rc[3] + sh.y()));
-    const dlib::full_object_detection shape = impl_->predictor(img, rect);
+    const dlib::full_object_detection shape = predictor(img, rect);
     std::vector<Eigen::Vector2d> pts(kFaceLandmarkCount);
     for (int i = 0; i < kFaceLandmarkCount; ++i)
       pts[static_cast<size_t>(i)] = Eigen::Vector2d(static_cast<double>(shape.part(static_cast<unsigned long>(i)).x()),
@@ -549,7 +640,7 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     direct.push_back(pts);
     if (o.mirror_average) {
       const dlib::rectangle frect(W - rect.right(), rect.top(), W - rect.left(), rect.bottom());
-      const dlib::full_object_detection fs = impl_->predictor(flipped, frect);
+      const dlib::full_object_detection fs = predictor(flipped, frect);
       for (int i = 0; i < kFaceLandmarkCount; ++i) {
         const dlib::point q = fs.part(static_cast<unsigned long>(mirror[static_cast<size_t>(i)]));
         pts[static_cast<size_t>(i)] = Eigen::Vector2d(static_cast<double>(W - q.x()), static_cast<double>(q.y()));
@@ -562,17 +653,17 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     for (const auto& p : v) m += p[static_cast<size_t>(i)];
     return Eigen::Vector2d(m / static_cast<double>(v.size()));
   };
-  std::vector<Eigen::Vector2d> px(kFaceLandmarkCount), spread(kFaceLandmarkCount, Eigen::Vector2d::Zero());
-  std::vector<double> scatter(kFaceLandmarkCount, 0.0);
+  out.px.assign(kFaceLandmarkCount, Eigen::Vector2d::Zero());
+  out.spread_px.assign(kFaceLandmarkCount, 0.0);
+  out.scatter_px.assign(kFaceLandmarkCount, 0.0);
   for (int i = 0; i < kFaceLandmarkCount; ++i) {
     const Eigen::Vector2d md = mean_of(direct, i);
     Eigen::Vector2d m = md;
     if (o.mirror_average) {
       const Eigen::Vector2d mm = mean_of(mirrored, i);
-      spread[static_cast<size_t>(i)] = mm - md;
+      out.spread_px[static_cast<size_t>(i)] = (mm - md).norm();
       m = 0.5 * (md + mm);
     }
-    px[static_cast<size_t>(i)] = m;
     double ss = 0;
     int cnt = 0;
     for (const auto* set : {&direct, &mirrored})
@@ -580,53 +671,142 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
         ss += (p[static_cast<size_t>(i)] - m).squaredNorm();
         ++cnt;
       }
-    scatter[static_cast<size_t>(i)] = std::sqrt(ss / std::max(1, cnt));
+    out.scatter_px[static_cast<size_t>(i)] = std::sqrt(ss / std::max(1, cnt));
+    // dlib's points are pixel indices; their centres are at +0.5.
+    out.px[static_cast<size_t>(i)] = m + Eigen::Vector2d(0.5, 0.5);
   }
-  result.predict_seconds = seconds_since(t);
+  out.predict_seconds = seconds_since(t);
+  return out;
+}
 
-  // ---- back-projection ----
-  t = Clock::now();
+}  // namespace
+
+FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Eigen::Matrix4d& generic_to_scan,
+                                                const RowMatX3d& generic_landmarks68) const {
+  const FaceLandmarkOptions& o = impl_->options;
+  const auto t_start = Clock::now();
+  FaceLandmarkResult result;
+  if (scan.size() < o.min_points)
+    throw InvalidInput("the scan has " + std::to_string(scan.size()) + " points; facial landmark detection needs at least " +
+                       std::to_string(o.min_points));
+  if (!scan.P.allFinite()) throw InvalidInput("the scan has non-finite point coordinates");
+  if (generic_landmarks68.rows() != kFaceLandmarkCount || !generic_landmarks68.allFinite())
+    throw InvalidInput("face landmarks: the generic landmarks must be 68 finite points");
+  if (!generic_to_scan.allFinite()) throw InvalidInput("face landmarks: the head pose is not finite");
+  const Eigen::Matrix3d A = generic_to_scan.topLeftCorner<3, 3>();
+  const Eigen::Vector3d tr = generic_to_scan.topRightCorner<3, 1>();
+  const double det = A.determinant();
+  if (!(std::abs(det) > 0.0) || !std::isfinite(det)) throw InvalidInput("face landmarks: the head pose is singular");
+  const double scale = std::cbrt(std::abs(det));  // scan units per generic unit
+
+  auto t = Clock::now();
+  const SplatSizes sizes = splat_sizes(scan, o);
+  result.spacing_seconds = seconds_since(t);
+  result.render_seconds += result.spacing_seconds;
   const auto& names = multipie68_names();
-  // At least the splat radius: on sparse scans a pixel's own point may be a
-  // splat away.
+  ViewRender front_render;
+  ViewPrediction front_prediction;
+  RowMatX3d lm_scan(kFaceLandmarkCount, 3);
+  for (int i = 0; i < kFaceLandmarkCount; ++i)
+    lm_scan.row(i) = (A * generic_landmarks68.row(i).transpose() + tr).transpose();
+  const FaceCamera front = front_camera(A, lm_scan, o);
+  // Per view, per point: the back-projected position.
+  std::vector<std::vector<BackProjected>> found;
+  for (size_t vi = 0; vi < o.views.size(); ++vi) {
+    const FaceCamera cam = turned_camera(front, o.views[vi].x(), o.views[vi].y());
+    // ---- render ----
+    t = Clock::now();
+    ViewRender v = render_view(scan, sizes, cam, o, scale);
+    result.render_seconds += seconds_since(t);
+    // Projected rectangle of the generic landmarks.
+    Eigen::Vector4d proj_rect(kInf, kInf, -kInf, -kInf);
+    for (int i = 0; i < kFaceLandmarkCount; ++i) {
+      const Eigen::Vector3d s = cam.project(lm_scan.row(i).transpose());
+      proj_rect[0] = std::min(proj_rect[0], s.x());
+      proj_rect[1] = std::min(proj_rect[1], s.y());
+      proj_rect[2] = std::max(proj_rect[2], s.x());
+      proj_rect[3] = std::max(proj_rect[3], s.y());
+    }
+    // One prediction per light, averaged in the picture.
+    ViewPrediction p;
+    for (size_t li = 0; li < o.lights.size(); ++li) {
+      viz::Image picture = shade_view(v, scan, cam, o, scale, o.lights[li]);
+      ViewPrediction pl = predict_points(picture, proj_rect, impl_->predictor, impl_->face_detector, o);
+      if (li == 0) {
+        p = std::move(pl);
+        v.render = std::move(picture);
+      } else {
+        for (int i = 0; i < kFaceLandmarkCount; ++i) {
+          p.px[static_cast<size_t>(i)] += pl.px[static_cast<size_t>(i)];
+          p.spread_px[static_cast<size_t>(i)] += pl.spread_px[static_cast<size_t>(i)];
+          p.scatter_px[static_cast<size_t>(i)] += pl.scatter_px[static_cast<size_t>(i)];
+        }
+        p.detect_seconds += pl.detect_seconds;
+        p.predict_seconds += pl.predict_seconds;
+      }
+    }
+    const double nl = static_cast<double>(o.lights.size());
+    for (int i = 0; i < kFaceLandmarkCount; ++i) {
+      p.px[static_cast<size_t>(i)] /= nl;
+      p.spread_px[static_cast<size_t>(i)] /= nl;
+      p.scatter_px[static_cast<size_t>(i)] /= nl;
+    }
+    result.detect_seconds += p.detect_seconds;
+    result.predict_seconds += p.predict_seconds;
+    t = Clock::now();
+    std::vector<BackProjected> b(kFaceLandmarkCount);
+    for (int i = 0; i < kFaceLandmarkCount; ++i)
+      b[static_cast<size_t>(i)] = back_project(v, sizes, cam, p.px[static_cast<size_t>(i)], o, scale);
+    found.push_back(std::move(b));
+    result.backproject_seconds += seconds_since(t);
+    if (vi == 0) {
+      result.camera = cam;
+      result.splatted_points = v.splatted;
+      result.splat_radius_px = v.radius_px;
+      front_render = std::move(v);
+      front_prediction = std::move(p);
+    }
+  }
+  // ---- combine the views, correct ----
+  result.landmarks.clear();
+  result.valid_count = 0;
+  const FaceCamera& cam = result.camera;
   for (int i = 0; i < kFaceLandmarkCount; ++i) {
     FaceLandmark l;
     l.index = i;
     l.name = names[static_cast<size_t>(i)];
     l.group = landmark_group(i);
-    // dlib's points are pixel indices; their centres are at +0.5.
-    l.pixel = px[static_cast<size_t>(i)] + Eigen::Vector2d(0.5, 0.5);
-    l.spread_px = spread[static_cast<size_t>(i)].norm();
-    l.scatter_px = scatter[static_cast<size_t>(i)];
+    l.pixel = front_prediction.px[static_cast<size_t>(i)];
+    l.spread_px = front_prediction.spread_px[static_cast<size_t>(i)];
+    l.scatter_px = front_prediction.scatter_px[static_cast<size_t>(i)];
     l.uncertainty = l.scatter_px / cam.pixels_per_unit;
-    std::vector<double> depths;
-    const int cx = static_cast<int>(std::floor(l.pixel.x())), cy = static_cast<int>(std::floor(l.pixel.y()));
-    const bool inside = cx >= 0 && cy >= 0 && cx < n && cy < n;
-    const size_t pc = inside ? static_cast<size_t>(cy) * n + cx : 0;
-    // The splat radius of the point under the landmark (adaptive splats).
-    const double own_radius = inside && owner[pc] >= 0 ? point_radius[static_cast<size_t>(owner[pc])] : radius_px;
-    const double bradius = std::max(o.backproject_radius_px, own_radius);
-    const int br = static_cast<int>(std::ceil(bradius));
-    for (int y = cy - br; y <= cy + br; ++y)
-      for (int x = cx - br; x <= cx + br; ++x) {
-        if (x < 0 || y < 0 || x >= n || y >= n) continue;
-        const double dx = x + 0.5 - l.pixel.x(), dy = y + 0.5 - l.pixel.y();
-        if (dx * dx + dy * dy > bradius * bradius) continue;
-        const size_t p = static_cast<size_t>(y) * n + x;
-        if (centre[p] >= 0 && std::isfinite(smooth[p]) && std::abs(centre_depth[p] - smooth[p]) <= tol)
-          depths.push_back(centre_depth[p]);
+    // The views' positions in the front camera's frame (right, up, view).
+    std::vector<Eigen::Vector3d> q;
+    for (const auto& f : found)
+      if (f[static_cast<size_t>(i)].valid) {
+        const Eigen::Vector3d d = f[static_cast<size_t>(i)].position - cam.center;
+        q.emplace_back(d.dot(cam.right), d.dot(cam.up), d.dot(cam.view));
       }
-    double d = kInf;
-    if (!depths.empty()) {
-      std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
-      d = depths[depths.size() / 2];
-    } else if (o.backproject_closed_gaps && inside && std::isfinite(smooth[pc])) {
-      // A gap closed in the picture: its depth is interpolated from around it.
-      d = smooth[pc];
-      l.interpolated = true;
-    }
-    if (std::isfinite(d)) {
-      l.position = cam.unproject(l.pixel.x(), l.pixel.y(), d);
+    l.interpolated = found[0][static_cast<size_t>(i)].interpolated;
+    l.views = static_cast<int>(q.size());
+    if (!q.empty()) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      if (o.view_median && q.size() >= 3) {
+        for (int k = 0; k < 3; ++k) {
+          std::vector<double> s;
+          for (const Eigen::Vector3d& x : q) s.push_back(x[k]);
+          std::sort(s.begin(), s.end());
+          const size_t m = s.size() / 2;
+          c[k] = s.size() % 2 ? s[m] : 0.5 * (s[m - 1] + s[m]);
+        }
+      } else {
+        for (const Eigen::Vector3d& x : q) c += x;
+        c /= static_cast<double>(q.size());
+      }
+      double ss = 0;
+      for (const Eigen::Vector3d& x : q) ss += (x - c).squaredNorm();
+      l.view_spread = std::sqrt(ss / static_cast<double>(q.size()));
+      l.position = cam.center + c.x() * cam.right + c.y() * cam.up + c.z() * cam.view;
       if (!o.offsets.empty()) {
         // The measured error is removed: position − offset.
         const Eigen::Vector3d& off = o.offsets[static_cast<size_t>(i)];
@@ -638,11 +818,14 @@ FaceLandmarkResult FaceLandmarkDetector::detect(const PointCloud& scan, const Ei
     }
     result.landmarks.push_back(l);
   }
-  result.backproject_seconds = seconds_since(t);
+  result.rectangle = front_prediction.rectangle;
+  result.face_detected = front_prediction.face_detected;
+  result.warnings = front_prediction.warnings;
 
   // ---- picture for people ----
-  result.render = render;
-  result.image = render;
+  const Eigen::Vector4d& rc = result.rectangle;
+  result.render = front_render.render;
+  result.image = front_render.render;
   result.image.draw_rect(static_cast<int>(rc[0]), static_cast<int>(rc[1]), static_cast<int>(rc[2]),
                          static_cast<int>(rc[3]), result.face_detected ? viz::kCyan : viz::kOrange);
   for (const FaceLandmark& l : result.landmarks)

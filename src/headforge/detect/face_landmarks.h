@@ -16,7 +16,8 @@
 //     picture is the depth buffer shaded by its own normals (Lambert, a
 //     light above the camera), since the scans of most heads carry no
 //     colour; with per-point colours the colour of the nearest point is
-//     used, shaded the same way.
+//     used, shaded the same way. Each view (`views`: the front and views
+//     turned by small yaws/pitches) is shaded under each of `lights`.
 //  3. Predict. dlib's frontal face detector looks for the face; the
 //     detection overlapping the rectangle of the generic head's landmarks
 //     projected into the picture is kept, otherwise that projected
@@ -27,14 +28,16 @@
 //     flipped left–right, predicted again, and each point averaged with its
 //     mirror partner's flipped prediction (halves the bias of the predictor
 //     on renders). The scatter of all predictions is the point's
-//     uncertainty.
+//     uncertainty. The points of the lights are averaged in the picture.
 //  4. Back-project. Each 2-D point is taken to the scan surface along its
 //     pixel ray: the scan points whose pixel lies within
 //     `backproject_radius_px` of it and which are at the front (within
 //     `depth_tolerance` of the depth buffer) give the depth (their median);
 //     the landmark is the point of the ray at that depth. A point with no
 //     front scan point near it takes the depth of a closed gap under it,
-//     else (a hole) gets no landmark (valid = false).
+//     else (a hole) gets no landmark (valid = false). The views' 3-D
+//     points are combined per landmark (per-axis median in the first
+//     view's frame).
 //  5. Correct. Each point's mean signed error measured on other simulated
 //     heads (`offsets`, in the picture's frame) is subtracted: dlib's
 //     training data define the brows and eyes a few millimetres away from
@@ -140,6 +143,21 @@ struct FaceLandmarkOptions {
   /// A landmark over a gap that the picture closed (close_gaps_mm) takes
   /// the gap's interpolated depth (else it is not valid).
   bool backproject_closed_gaps = true;
+  /// Directions towards the light of the shading (picture frame: right,
+  /// up, toward the camera). Each view is shaded under each light and the
+  /// predictor's points averaged over the lights in the picture; the first
+  /// light's picture is the one reported.
+  std::vector<Eigen::Vector3d> lights = {Eigen::Vector3d(-0.2, 0.5, 1.0)};
+  /// The views the points are predicted on: (yaw, pitch) in degrees from
+  /// the front view (yaw about the head's up, positive: the camera moves to
+  /// the subject's left; pitch positive: the camera moves up). The first
+  /// is the reference (its picture, pixels and scatter are reported; the
+  /// offsets are in its frame); each view's points are back-projected onto
+  /// the scan and the 3-D positions combined per point.
+  std::vector<Eigen::Vector2d> views = {Eigen::Vector2d(0.0, 0.0)};
+  /// Combine the views by the per-axis median (in the reference frame) when
+  /// at least 3 of them back a point (else by the mean).
+  bool view_median = true;
   /// Use dlib's frontal face detector (else the projected rectangle only).
   bool use_face_detector = true;
   /// A detection is used when its overlap (intersection over union) with
@@ -195,6 +213,11 @@ struct FaceLandmark {
   /// No scan point under the landmark: its depth was interpolated across a
   /// closed gap of the picture (backproject_closed_gaps).
   bool interpolated = false;
+  /// Views whose prediction backs the point (FaceLandmarkOptions::views)
+  /// and the root-mean-square distance (scan units) of their positions
+  /// from the combined one.
+  int views = 0;
+  double view_spread = 0.0;
   /// Fitting weight: the group's weight for a valid point, 0 otherwise.
   double weight = 0.0;
 };
