@@ -113,6 +113,18 @@ TEST(FaceLandmarks, BadInputIsRefused) {
   detect::FaceLandmarkOptions o;
   o.image_size = 10;
   EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
+  o = {};
+  o.views.clear();
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
+  o = {};
+  o.views.emplace_back(90.0, 0.0);
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
+  o = {};
+  o.lights.clear();
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
+  o = {};
+  o.lights.emplace_back(0.0, 0.5, -1.0);  // behind the face
+  EXPECT_THROW(detect::FaceLandmarkDetector{o}, InvalidInput);
 }
 
 TEST(FaceLandmarks, IctNeutralTypicalScan) {
@@ -151,10 +163,24 @@ TEST(FaceLandmarks, IctNeutralTypicalScan) {
     EXPECT_LT(e, 5.0) << l.name;
   }
   // Every point's uncertainty is the scatter of its 18 predictions (9
-  // shifted rectangles, direct and mirrored) over the picture's scale.
+  // shifted rectangles, direct and mirrored) on the front view, averaged
+  // over the lights, over the picture's scale.
   for (const detect::FaceLandmark& l : r.landmarks) {
     EXPECT_GT(l.scatter_px, 0.0) << l.name;
     EXPECT_NEAR(l.uncertainty, l.scatter_px / r.camera.pixels_per_unit, 1e-12) << l.name;
+  }
+  // The three views (front, 5° to each side) all back the seven points and
+  // agree on them: measured on this scan 0.13 (nose tip) to 1.55 mm (the
+  // right outer eye corner, which the turned views see at a slant); 2.5 mm
+  // is half the bound on the error above, while a view that lost the
+  // feature (another face, a point on the far side of the nose) would put
+  // it 10+ mm off.
+  ASSERT_EQ(detect::FaceLandmarkOptions{}.views.size(), 3u);
+  for (int i : {30, 36, 39, 42, 45, 48, 54}) {
+    const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(i)];
+    if (!l.valid) continue;
+    EXPECT_EQ(l.views, 3) << l.name;
+    EXPECT_LT(l.view_spread, 2.5) << l.name;
   }
   // All seven on the full scan; at most one in a hole on the sparser one.
   EXPECT_GE(valid, test::sanitized_build() ? 6 : 7);

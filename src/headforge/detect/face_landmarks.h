@@ -146,15 +146,18 @@ struct FaceLandmarkOptions {
   /// Directions towards the light of the shading (picture frame: right,
   /// up, toward the camera). Each view is shaded under each light and the
   /// predictor's points averaged over the lights in the picture; the first
-  /// light's picture is the one reported.
-  std::vector<Eigen::Vector3d> lights = {Eigen::Vector3d(-0.2, 0.5, 1.0)};
+  /// light's picture is the one reported. Default: from above, one to each
+  /// side (one light: the 51 points without the jaw 1.48 mm on eight random
+  /// heads, the two 1.42; docs/detect.md).
+  std::vector<Eigen::Vector3d> lights = {Eigen::Vector3d(-0.2, 0.5, 1.0), Eigen::Vector3d(0.2, 0.5, 1.0)};
   /// The views the points are predicted on: (yaw, pitch) in degrees from
   /// the front view (yaw about the head's up, positive: the camera moves to
   /// the subject's left; pitch positive: the camera moves up). The first
   /// is the reference (its picture, pixels and scatter are reported; the
   /// offsets are in its frame); each view's points are back-projected onto
-  /// the scan and the 3-D positions combined per point.
-  std::vector<Eigen::Vector2d> views = {Eigen::Vector2d(0.0, 0.0)};
+  /// the scan and the 3-D positions combined per point. Default: the front
+  /// and 5° to each side (±10° made the eyes worse; docs/detect.md).
+  std::vector<Eigen::Vector2d> views = {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(-5.0, 0.0), Eigen::Vector2d(5.0, 0.0)};
   /// Combine the views by the per-axis median (in the reference frame) when
   /// at least 3 of them back a point (else by the mean).
   bool view_median = true;
