@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
+#include "headforge/core/topology.h"
 #include "headforge/fit/fit_scan.h"
 #include "headforge/fit/generic_model.h"
 #include "headforge/generic/generic_head.h"
@@ -88,6 +90,39 @@ TEST(GenericModel, VerticesNearOpeningsSkipTheOuterCut) {
   }
   // A mesh whose only boundary is its outer cut has no openings.
   EXPECT_TRUE(vertices_near_openings(m, 3).empty());
+}
+
+TEST(GenericModel, TheOuterCutIsTheLongestLoopNotTheOneWithMostEdges) {
+  // A planar ring: an outer circle of radius 10 with 8 vertices around an
+  // opening of radius 1 with 32 (4 inner vertices per outer edge). The
+  // opening has 4 times the edges but a tenth of the perimeter (6.3 against
+  // 61), as the ICT skin's mouth (74 edges, 10.6 cm) against its neck cut
+  // (54 edges, 68.4 cm).
+  constexpr int kOuter = 8, kInner = 32, kPer = kInner / kOuter;
+  TriMesh ring;
+  ring.V.resize(kOuter + kInner, 3);
+  for (int j = 0; j < kOuter; ++j) {
+    const double a = 2.0 * M_PI * j / kOuter;
+    ring.V.row(j) << 10.0 * std::cos(a), 10.0 * std::sin(a), 0.0;
+  }
+  for (int i = 0; i < kInner; ++i) {
+    const double a = 2.0 * M_PI * i / kInner;
+    ring.V.row(kOuter + i) << std::cos(a), std::sin(a), 0.0;
+  }
+  std::vector<Eigen::Vector3i> faces;
+  for (int j = 0; j < kOuter; ++j) {
+    for (int k = 0; k < kPer; ++k)
+      faces.emplace_back(j, kOuter + j * kPer + k, kOuter + (j * kPer + k + 1) % kInner);
+    faces.emplace_back(j, kOuter + ((j + 1) * kPer) % kInner, (j + 1) % kOuter);
+  }
+  ring.F.resize(static_cast<int>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) ring.F.row(static_cast<int>(f)) = faces[f].transpose();
+  ASSERT_EQ(build_topology(ring).boundary_loops.size(), 2u);
+  std::vector<int> rim = vertices_near_openings(ring, 0);
+  std::sort(rim.begin(), rim.end());
+  std::vector<int> inner(kInner);
+  for (int i = 0; i < kInner; ++i) inner[i] = kOuter + i;
+  EXPECT_EQ(rim, inner);
 }
 
 TEST(GenericModel, JawLineKeepsItsShapeOnABust) {

@@ -48,9 +48,22 @@ std::vector<int> vertices_near_openings(const TriMesh& control, int rings) {
   const auto& loops = topo.boundary_loops;
   std::vector<char> mark(static_cast<size_t>(control.num_vertices()), 0);
   if (loops.size() < 2) return {};
+  // The outer cut is the loop with the longest perimeter: its number of
+  // edges says little (the ICT skin's mouth loop has 74 short edges, its neck
+  // cut 54 long ones: 10.6 against 68.4 cm).
+  auto perimeter = [&](const std::vector<int>& loop) {
+    double len = 0.0;
+    for (size_t k = 0; k < loop.size(); ++k)
+      len += (control.V.row(loop[k]) - control.V.row(loop[(k + 1) % loop.size()])).norm();
+    return len;
+  };
   size_t outer = 0;
+  double outer_length = perimeter(loops[0]);
   for (size_t i = 1; i < loops.size(); ++i)
-    if (loops[i].size() > loops[outer].size()) outer = i;
+    if (const double len = perimeter(loops[i]); len > outer_length) {
+      outer = i;
+      outer_length = len;
+    }
   for (size_t i = 0; i < loops.size(); ++i)
     if (i != outer)
       for (int v : loops[i]) mark[v] = 1;
