@@ -154,6 +154,70 @@ TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {
   EXPECT_LT(r.final.mean, 0.01);
 }
 
+// A plane with an opening, scanned with the data behind the opening (an
+// eyeball seen through an open eye) reaching under the opening's rim: those
+// points pull the rim back unless they are left out as seen through it.
+TEST(GlobalFit, PointsFarBehindAnOpeningAreLeftOut) {
+  // 21 × 21 grid over [0, 1]², spacing 0.05, without the 4 × 4 cells at
+  // (8..11, 8..11): the opening spans [0.4, 0.6]².
+  const TriMesh full = test::grid(21);
+  TriMesh m = full;
+  m.F.resize(0, 3);
+  for (int f = 0; f < full.num_faces(); ++f) {
+    const Eigen::RowVector3d c = (full.V.row(full.F(f, 0)) + full.V.row(full.F(f, 1)) + full.V.row(full.F(f, 2))) / 3.0;
+    if (c.x() > 0.4 && c.x() < 0.6 && c.y() > 0.4 && c.y() < 0.6) continue;
+    m.F.conservativeResize(m.F.rows() + 1, 3);
+    m.F.row(m.F.rows() - 1) = full.F.row(f);
+  }
+  // The skin: points on the plane z = 0 (every 0.01) but in the opening;
+  // behind it, 0.01 back (3.5 τ: τ = 0.002 × the diagonal 1.41), a disc of
+  // points of radius 0.2 around the opening's centre, 4 times as dense,
+  // reaching 0.1 under the rim.
+  std::vector<Eigen::RowVector3d> pts;
+  for (int j = 0; j <= 100; ++j)
+    for (int i = 0; i <= 100; ++i) {
+      const double x = i / 100.0, y = j / 100.0;
+      if (!(x > 0.4 && x < 0.6 && y > 0.4 && y < 0.6)) pts.emplace_back(x, y, 0.0);
+    }
+  for (int j = 0; j <= 200; ++j)
+    for (int i = 0; i <= 200; ++i) {
+      const double x = 0.3 + 0.4 * i / 200.0, y = 0.3 + 0.4 * j / 200.0;
+      if (std::hypot(x - 0.5, y - 0.5) <= 0.2) pts.emplace_back(x, y, -0.01);
+    }
+  PointCloud scan;
+  scan.P.resize(static_cast<int>(pts.size()), 3);
+  for (size_t i = 0; i < pts.size(); ++i) scan.P.row(static_cast<int>(i)) = pts[i];
+  fit::GlobalFitOptions o;
+  o.max_iterations = 15;
+  // The vertices within 0.1 of the opening (its rim and 2 rings).
+  std::vector<int> near;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const double dx = std::max({0.4 - m.V(v, 0), m.V(v, 0) - 0.6, 0.0}), dy = std::max({0.4 - m.V(v, 1), m.V(v, 1) - 0.6, 0.0});
+    if (std::hypot(dx, dy) <= 0.1 + 1e-9) near.push_back(v);
+  }
+  auto mean_depth = [&](const fit::GlobalFitResult& r) {
+    double sum = 0.0;
+    for (int v : near) sum += -r.V(v, 2);
+    return sum / static_cast<double>(near.size());
+  };
+  const fit::GlobalFitResult pulled = fit::fit_global(m, scan, o);
+  o.opening_vertices = near;
+  const fit::GlobalFitResult kept = fit::fit_global(m, scan, o);
+  std::cout << "rim depth: " << mean_depth(pulled) << " with the points behind, " << mean_depth(kept)
+            << " without (" << kept.iterations.back().behind_openings << " left out)\n";
+  // Used, the points behind pull the rim back by a good part of their 0.01
+  // (they outnumber the skin points under the rim's faces); left out, the
+  // rim stays on the plane: only exact plane points remain, so it moves by
+  // far less than the 0.3 τ ≈ 0.001 the noise-free fit could be off.
+  EXPECT_GT(mean_depth(pulled), 0.003);
+  EXPECT_LT(std::abs(mean_depth(kept)), 0.001);
+  EXPECT_GT(kept.iterations.back().behind_openings, 1000);
+  EXPECT_EQ(pulled.iterations.back().behind_openings, 0);
+  // With a limit of 4 τ (0.011) the points 0.01 behind are kept.
+  o.behind_opening = 4.0;
+  EXPECT_EQ(fit::fit_global(m, scan, o).iterations.front().behind_openings, 0);
+}
+
 TEST(GlobalFit, RejectsBadInput) {
   const TriMesh m = test::icosphere(1);
   PointCloud empty;
@@ -165,6 +229,12 @@ TEST(GlobalFit, RejectsBadInput) {
   EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
   o.binding_edges.clear();
   o.smoothness = -1;
+  EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
+  o.smoothness = 0.5;
+  o.opening_vertices = {m.num_vertices()};
+  EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
+  o.opening_vertices.clear();
+  o.behind_opening = -1.0;
   EXPECT_THROW(fit::fit_global(m, scan, o), InvalidInput);
 }
 

@@ -373,6 +373,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o3.binding_edges = model.binding_edges;
   o3.constrained_vertices = model.constrained_vertices;
   o3.stiff_vertices = model.stiff_vertices;
+  o3.opening_vertices = model.opening_vertices;
   o3.scan_clip_planes = result.initial.final_scan_planes;
   o3.landmarks = landmark_targets;
   if (!o3.reporter) o3.reporter = options.reporter;

@@ -51,6 +51,11 @@ struct FitModel {
   /// Vertices whose edges get global fitting's constant stiff membrane
   /// (GlobalFitOptions::stiff_vertices: the closed eye caps).
   std::vector<int> stiff_vertices;
+  /// Vertices around the openings of a template that has them (eyes, mouth;
+  /// fit::vertices_near_openings): scan points far behind their faces are
+  /// seen through the opening and not fitted (GlobalFitOptions::opening_vertices).
+  /// Empty for the generic head asset, whose eyes and mouth are closed.
+  std::vector<int> opening_vertices;
   std::vector<ModelLandmark> landmarks;
 };
 

@@ -67,6 +67,9 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
     if (v < 0 || v >= nv) throw InvalidInput("a constrained vertex index is out of range");
   for (int v : o.stiff_vertices)
     if (v < 0 || v >= nv) throw InvalidInput("a stiff vertex index is out of range");
+  for (int v : o.opening_vertices)
+    if (v < 0 || v >= nv) throw InvalidInput("an opening vertex index is out of range");
+  if (!(o.behind_opening >= 0.0)) throw InvalidInput("the limit behind the openings must be non-negative");
   if (!(o.point_to_plane >= 0.0 && o.point_to_plane <= 1.0))
     throw InvalidInput("the point-to-plane share must lie in [0, 1]");
   if (!(o.mesh_to_scan >= 0.0 && o.landmark_weight >= 0.0 && o.mesh_to_scan_tangential > 0.0))
@@ -216,6 +219,16 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
   for (int f = 0; f < mesh.num_faces(); ++f)
     for (int k = 0; k < 3; ++k) boundary_edge[f][k] = topo.is_boundary_edge(topo.face_edges(f, k)) ? 1 : 0;
 
+  // Faces touching an opening's vertices (behind_opening).
+  std::vector<char> near_opening;
+  if (o.behind_opening > 0.0 && !o.opening_vertices.empty()) {
+    std::vector<char> at(static_cast<size_t>(nv), 0);
+    for (int v : o.opening_vertices) at[v] = 1;
+    near_opening.assign(static_cast<size_t>(mesh.num_faces()), 0);
+    for (int f = 0; f < mesh.num_faces(); ++f)
+      near_opening[f] = at[mesh.F(f, 0)] || at[mesh.F(f, 1)] || at[mesh.F(f, 2)];
+  }
+
   const RowMatX3d V0 = mesh.V;
   // The mesh → scan term: a k-d tree over the points, the vertices it may
   // match (not constrained, kept by the planes).
@@ -265,6 +278,11 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
           if (boundary_edge[f][k] && cp.bary(p, (k + 2) % 3) < 1e-9) wp = 0.0;
       }
       if (wp > 0.0 && PN.rows() > 0 && PN.row(p).squaredNorm() > 0.0 && PN.row(p).dot(FN.row(f)) < cos_max) wp = 0.0;
+      if (wp > 0.0 && !near_opening.empty() && near_opening[f] &&
+          (P.row(p) - cp.point.row(p)).dot(FN.row(f)) < -o.behind_opening * tau) {
+        wp = 0.0;
+        ++it.behind_openings;
+      }
       w[p] = wp;
       wsum += wp;
       it.weighted_points += wp > 0.0;

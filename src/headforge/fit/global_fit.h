@@ -62,7 +62,9 @@
 // max(outlier_min × diagonal, outlier_factor × the median distance), so it
 // follows the fit as it converges. Points outside the clipping planes and
 // points whose projection lies on the mesh boundary (data beyond the
-// generic model's extent, e.g. shoulders below the neck) are not used. The
+// generic model's extent, e.g. shoulders below the neck) are not used, and
+// neither are points far behind the faces around the template's openings
+// (eyeballs and teeth seen through open eyes and mouths). The
 // smoothness weight starts at `smoothness_initial` and halves every
 // iteration down to `smoothness` (stiff first, so that the mesh moves as a
 // whole before it follows details).
@@ -136,6 +138,17 @@ struct GlobalFitOptions {
   /// scan's eyes 1.92 → 1.25 mm, typical heads a little better too; 2 the same.
   std::vector<int> stiff_vertices;
   double stiff_membrane = 0.5;
+  /// Vertices around the template's openings (eyes, mouth: FitModel::opening_vertices,
+  /// fit::vertices_near_openings) and how far behind a face touching one of
+  /// them a scan point may lie, as a multiple of the Huber scale τ (0: no
+  /// limit). A point farther behind (against the face normal) is seen through
+  /// the opening, an eyeball or the teeth that the template does not model,
+  /// and is not used: on the ICT neutral skin such points, 3.5–6.2 mm behind
+  /// the outer eye corner's faces at the start (its skin points 0.6–1.1 mm in
+  /// front), pulled the corner 22 mm into the socket (docs/fit.md, "Against
+  /// the peers"). Default 2 τ measured there.
+  std::vector<int> opening_vertices;
+  double behind_opening = 2.0;
   /// μ and ν.
   double binding = 1.0;
   double constraint = 10.0;
@@ -210,6 +223,7 @@ struct GlobalFitIteration {
   /// points; max includes the ones treated as outliers).
   FitDistances before;
   int weighted_points = 0;  ///< points with weight > 0
+  int behind_openings = 0;  ///< points left out as seen through an opening (behind_opening)
   double cutoff = 0.0;      ///< outlier cut-off distance used
   double seconds = 0.0;
 };
