@@ -28,6 +28,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -97,6 +98,7 @@ int landmark_region(const std::string& n) {
 struct Measured {
   std::string name;
   double seconds = 0;
+  double cpu_seconds = 0;  ///< CPU time of the fit (all threads)
   Stats skin, face, lm68, skin_covered, face_covered;
   /// Per stage (control mesh after stages 1-3, the finest level): covered
   /// face mean, 68-landmark mean, and per region the covered mean error and
@@ -286,10 +288,30 @@ double g_noisy_landmarks_mm = -1.0;
 // peers"). --set open_rings=N, --set open_membrane=W.
 int g_open_rings = 6;
 double g_open_membrane = 20.0;
-// Exact landmarks (--with-landmarks) are weighted 3 × the default landmark
-// weight (ω 30 against 10, which is set for hand-picked ones a few
-// millimetres off); docs/fit.md, "Against the peers". --set exact_weight=W.
-double g_exact_landmark_weight = 3.0;
+// Exact landmarks (--with-landmarks) are weighted 30 × the default landmark
+// weight (ω 300 against 10, which is set for hand-picked ones a few
+// millimetres off) and take this share of the affine ICP (0.5 for
+// hand-picked ones); docs/fit.md, "Against the peers". --set exact_weight=W,
+// --set exact_icp_share=S.
+double g_exact_landmark_weight = 30.0;
+double g_exact_icp_share = 0.8;
+// The ICT template's FitModel::opening_vertices: its openings' rims and this
+// many rings (the outer eye corners lie 7–9 rings from the eye loops, which
+// run inside the sockets; 6 rings or fewer let the eyeball points pull them
+// in). --set behind_rings=N (< 0: none).
+int g_behind_rings = 10;
+// The ICT template has no clipping plane, as the peers had none (the asset's
+// neck plane left the scan's neck unfitted: surface distance 0.81 against
+// 0.25 mm). --set ict_clip=1: the asset's neck plane.
+bool g_ict_clip = false;
+// Global fitting's stopping tolerance for the ICT template: 1e-5 runs to the
+// iteration cap (30), which brings the face median from 0.24 to 0.22 mm.
+// --set ict_tolerance=T.
+double g_ict_tolerance = 1e-5;
+/// --set ict_only=1: of the realistic scan's fits, only the ICT template's.
+bool g_ict_only = false;
+/// --set worst=N: print the N face vertices with the largest error (ICT template run).
+int g_worst = 0;
 /// --auto-landmarks: the facial landmark detector as the fit's landmark source.
 fit::LandmarkSource g_auto_source;
 /// --set drop_box=K: leave out feature box K (experiments; -1: none).
@@ -412,7 +434,9 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
       options.landmarks.emplace_back(ctx.lm_points[k].name,
                                      scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose()));
     options.landmark_weights.assign(options.landmarks.size(), g_exact_landmark_weight);
+    options.affine_icp_landmark_share = g_exact_icp_share;
   }
+  const std::clock_t cpu0 = std::clock();
   try {
     r = fit::fit_scan(ctx.model, cloud, options);
   } catch (const std::exception& e) {
@@ -420,8 +444,10 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
     return m;
   }
   m.seconds = r.seconds;
+  m.cpu_seconds = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
   m.stage_table = fit::format_stage_table(r) + "(global fitting: " + std::to_string(r.global.iterations.size()) +
-                  " iterations)\n";
+                  " iterations; the fit took " + fmt(m.seconds, 1) + " s wall, " + fmt(m.cpu_seconds, 1) +
+                  " s CPU)\n";
   m.stages = r.stages;
   for (size_t i = 1; i < r.stages.size(); ++i)
     if (r.stages[i].mean > r.stages[i - 1].mean * 1.0001) m.monotone = false;
@@ -445,6 +471,7 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
                     scan_from_truth.inverse());
   }
   // Correspondence after every stage.
+  std::vector<std::vector<double>> stage_err;  // per stage, per ICT point (--set worst=N)
   {
     std::vector<std::pair<std::string, RowMatX3d>> meshes;
     const Eigen::Matrix4d& T = r.initial.transform;
@@ -471,9 +498,11 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
       double fsum = 0;
       int fn = 0;
       for (int g = 0; g < kNumRegions; ++g) sc.region_vec[g].setZero();
+      stage_err.emplace_back(pi.size(), 0.0);
       for (size_t i = 0; i < pi.size(); ++i) {
-        if (!ctx.covered[i]) continue;
         const Eigen::Vector3d e = on_truth(pi[i].position) - truth.skin.V.row(static_cast<int>(i)).transpose();
+        stage_err.back()[i] = e.norm();
+        if (!ctx.covered[i]) continue;
         if (static_cast<int>(i) < kFaceEnd) {
           fsum += e.norm();
           ++fn;
@@ -504,6 +533,23 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
     if (!ctx.covered[i]) continue;
     skin_c.push_back(e);
     if (static_cast<int>(i) < kFaceEnd) face_c.push_back(e);
+  }
+  if (g_worst > 0) {
+    // The face vertices with the largest error: error after each stage and
+    // the final error vector in the head frame (x left, y up, z forward).
+    std::vector<int> order(std::min<size_t>(ict.size(), kFaceEnd));
+    for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    const int n = std::min<int>(g_worst, static_cast<int>(order.size()));
+    std::partial_sort(order.begin(), order.begin() + n, order.end(), [&](int a, int b) { return face[a] > face[b]; });
+    std::cout << "  worst face vertices (ICT index: error per stage, mm; final error vector x left / y up / z forward):\n";
+    for (int k = 0; k < n; ++k) {
+      const int i = order[k];
+      const Eigen::Vector3d e =
+          head_from_truth * (on_truth(ict[i].position) - truth.skin.V.row(i).transpose());
+      std::cout << "    " << i << ":";
+      for (const auto& se : stage_err) std::cout << " " << fmt(se[i]);
+      std::cout << "  (" << fmt(e.x()) << ", " << fmt(e.y()) << ", " << fmt(e.z()) << ")\n";
+    }
   }
   m.skin_covered = stats(skin_c);
   m.face_covered = stats(face_c);
@@ -686,6 +732,7 @@ int main(int argc, char** argv) {
       else if (key == "membrane_initial") fo.global.membrane_initial = v;
       else if (key == "max_iterations") fo.global.max_iterations = static_cast<int>(v);
       else if (key == "tolerance") fo.global.tolerance = v;
+      else if (key == "max_points") fo.global.max_points = static_cast<int>(v);
       else if (key == "falloff") fo.local.falloff = v;
       else if (key == "stiff_membrane") fo.global.stiff_membrane = v;
       else if (key == "lm_uncertainty") flo.uncertainty_reference_mm = v;
@@ -700,6 +747,13 @@ int main(int argc, char** argv) {
       else if (key == "open_rings") g_open_rings = static_cast<int>(v);
       else if (key == "open_membrane") g_open_membrane = v;
       else if (key == "exact_weight") g_exact_landmark_weight = v;
+      else if (key == "exact_icp_share") g_exact_icp_share = v;
+      else if (key == "ict_tolerance") g_ict_tolerance = v;
+      else if (key == "ict_clip") g_ict_clip = v != 0.0;
+      else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
+      else if (key == "behind_opening") fo.global.behind_opening = v;
+      else if (key == "ict_only") g_ict_only = v != 0.0;
+      else if (key == "worst") g_worst = static_cast<int>(v);
       else if (key == "isolation_local") fo.isolation_local_factor = v;
       else if (key == "detail_edge_ratio") fo.detail_edge_ratio = v;
       else if (key == "detail_spike_ratio") fo.detail_spike_ratio = v;
@@ -899,25 +953,34 @@ int main(int argc, char** argv) {
                 << " mm true skin; " << fmt(scan.seconds, 2) << " s\n";
       PointCloud cloud = scan.cloud;
       cloud.scalars.clear();
-      Measured m = fit_and_measure(ctx, "headforge, no landmarks", cloud, Eigen::Affine3d::Identity(), id5, id5.skin,
-                                   place.linear().transpose(), fo, false);
-      std::cout << "\n" << m.stage_table << "\n";
-      print_stage_correspondence(m);
-      std::vector<Measured> mine = {m};
+      Measured m;
+      std::vector<Measured> mine;
+      if (!g_ict_only || !with_landmarks) {
+        m = fit_and_measure(ctx, "headforge, no landmarks", cloud, Eigen::Affine3d::Identity(), id5, id5.skin,
+                            place.linear().transpose(), fo, false);
+        std::cout << "\n" << m.stage_table << "\n";
+        print_stage_correspondence(m);
+        mine.push_back(m);
+      }
       if (with_landmarks) {
-        Measured ml = fit_and_measure(ctx, "headforge, 68 exact landmarks", cloud, Eigen::Affine3d::Identity(), id5,
-                                      id5.skin, place.linear().transpose(), fo, true);
-        std::cout << "\n" << ml.stage_table << "\n";
-        print_stage_correspondence(ml);
-        mine.push_back(ml);
+        if (!g_ict_only) {
+          Measured ml = fit_and_measure(ctx, "headforge, 68 exact landmarks", cloud, Eigen::Affine3d::Identity(), id5,
+                                        id5.skin, place.linear().transpose(), fo, true);
+          std::cout << "\n" << ml.stage_table << "\n";
+          print_stage_correspondence(ml);
+          mine.push_back(ml);
+          out["realistic_landmarks"] = measured_json(ml);
+        }
         // The peers' template vertex by vertex: the ICT neutral skin as the
-        // generic model (neck plane and feature boxes of the asset, which
-        // shares its frame; the 68 landmarks at their ICT vertices; no
-        // binding edges or constrained vertices, which are the asset's),
-        // control level only (the peers return the template's vertices).
+        // generic model (the feature boxes of the asset, which shares its
+        // frame; no clipping plane, as the peers had none; the 68 landmarks
+        // at their ICT vertices; no binding edges or constrained vertices,
+        // which are the asset's; stiff rims around the eyes and mouth and the
+        // points seen through them left out), control level only (the peers
+        // return the template's vertices).
         Context ict_ctx;
         ict_ctx.model.control = neutral.skin;
-        ict_ctx.model.clip_planes = ctx.model.clip_planes;
+        if (g_ict_clip) ict_ctx.model.clip_planes = ctx.model.clip_planes;
         ict_ctx.model.boxes = ctx.model.boxes;
         for (auto& b : ict_ctx.model.boxes) b.landmarks.clear();  // asset vertex numbers (the default blend does not use them)
         std::vector<int> face_of(static_cast<size_t>(neutral.skin.num_vertices()), -1), corner(face_of.size(), 0);
@@ -938,15 +1001,18 @@ int main(int argc, char** argv) {
         ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
         ict_ctx.region = ctx.region;
         ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_open_rings);
+        if (g_behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral.skin, g_behind_rings);
         fit::FitOptions fi = fo;
         fi.levels = 0;
         fi.global.stiff_membrane = g_open_membrane;
+        fi.global.tolerance = g_ict_tolerance;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true);
         std::cout << "\n" << mi.stage_table << "\n";
         print_stage_correspondence(mi);
         mine.push_back(mi);
+        out["realistic_ict_template_landmarks"] = measured_json(mi);
       }
       std::cout << "\nRealistic scan (../shared/peers/BASELINES.md form; the peers were given the 68 exact landmarks):\n\n";
       std::cout << "| peer | wall time | corr. error, skin: mean / median / p95 / max | corr. error, face: mean / "
@@ -965,12 +1031,10 @@ int main(int argc, char** argv) {
                     << fmt(x.surface_mean_pct, 4) << "% / " << fmt(x.surface_max_pct) << "% |\n";
         else
           std::cout << "| " << x.name << " | failed: " << x.failure << " ||||||\n";
-      if (mine.size() > 1) out["realistic_landmarks"] = measured_json(mine[1]);
-      if (mine.size() > 2) out["realistic_ict_template_landmarks"] = measured_json(mine[2]);
       out["realistic"] = {{"inliers", d.num_found},
                           {"points", scan.cloud.size()},
                           {"inlier_mean_mm", sum / d.num_found},
-                          {"fit", measured_json(m)}};
+                          {"fit", g_ict_only && with_landmarks ? nlohmann::json() : measured_json(m)}};
     }
     if (!json_path.empty()) io::write_file_atomic(json_path, out.dump(2) + "\n");
   } catch (const std::exception& e) {
