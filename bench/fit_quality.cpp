@@ -288,13 +288,16 @@ double g_noisy_landmarks_mm = -1.0;
 // peers"). --set open_rings=N, --set open_membrane=W.
 int g_open_rings = 6;
 double g_open_membrane = 20.0;
-// Exact landmarks (--with-landmarks) are weighted 30 × the default landmark
-// weight (ω 300 against 10, which is set for hand-picked ones a few
-// millimetres off) and take this share of the affine ICP (0.5 for
-// hand-picked ones); docs/fit.md, "Against the peers". --set exact_weight=W,
-// --set exact_icp_share=S.
-double g_exact_landmark_weight = 30.0;
-double g_exact_icp_share = 0.8;
+// Exact landmarks (--with-landmarks) are weighted 3 × the default landmark
+// weight (ω 30 against 10, which is set for hand-picked ones a few
+// millimetres off); docs/fit.md, "Against the peers". --set exact_weight=W.
+double g_exact_landmark_weight = 3.0;
+// On the ICT template (the peers' comparison) 30 × (ω 300), with this share
+// of the affine ICP (the default 0.5 is for hand-picked landmarks); on the
+// asset's typical-head fits these made head 0 worse (docs/fit.md).
+// --set ict_exact_weight=W, --set ict_icp_share=S.
+double g_ict_exact_weight = 30.0;
+double g_ict_icp_share = 0.8;
 // The ICT template's FitModel::opening_vertices: its openings' rims and this
 // many rings (the outer eye corners lie 7–9 rings from the eye loops, which
 // run inside the sockets; 6 rings or fewer let the eyeball points pull them
@@ -367,7 +370,8 @@ void dump_correspondence_picture(const Context& ctx, const std::string& name, co
 Measured fit_and_measure(const Context& ctx, const std::string& name, const PointCloud& cloud,
                          const Eigen::Affine3d& scan_from_truth, const generic::IctHead& truth,
                          const TriMesh& truth_skin_mesh, const Eigen::Matrix3d& head_from_truth,
-                         const fit::FitOptions& base, bool exact_landmarks) {
+                         const fit::FitOptions& base, bool exact_landmarks,
+                         double exact_weight = g_exact_landmark_weight) {
   Measured m;
   m.name = name;
   fit::FitResult r;
@@ -429,12 +433,11 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
   }
   if (exact_landmarks) {
     // The 68 landmarks' true positions (the peers' condition: exact,
-    // noise-free), each with weight g_exact_landmark_weight.
+    // noise-free), each with weight exact_weight.
     for (size_t k = 0; k < ctx.lm_points.size(); ++k)
       options.landmarks.emplace_back(ctx.lm_points[k].name,
                                      scan_from_truth * Eigen::Vector3d(truth.skin.V.row(ctx.lm_ict[k]).transpose()));
-    options.landmark_weights.assign(options.landmarks.size(), g_exact_landmark_weight);
-    options.affine_icp_landmark_share = g_exact_icp_share;
+    options.landmark_weights.assign(options.landmarks.size(), exact_weight);
   }
   const std::clock_t cpu0 = std::clock();
   try {
@@ -747,7 +750,8 @@ int main(int argc, char** argv) {
       else if (key == "open_rings") g_open_rings = static_cast<int>(v);
       else if (key == "open_membrane") g_open_membrane = v;
       else if (key == "exact_weight") g_exact_landmark_weight = v;
-      else if (key == "exact_icp_share") g_exact_icp_share = v;
+      else if (key == "ict_exact_weight") g_ict_exact_weight = v;
+      else if (key == "ict_icp_share") g_ict_icp_share = v;
       else if (key == "ict_tolerance") g_ict_tolerance = v;
       else if (key == "ict_clip") g_ict_clip = v != 0.0;
       else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
@@ -1006,9 +1010,10 @@ int main(int argc, char** argv) {
         fi.levels = 0;
         fi.global.stiff_membrane = g_open_membrane;
         fi.global.tolerance = g_ict_tolerance;
+        fi.affine_icp_landmark_share = g_ict_icp_share;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
-                                      true);
+                                      true, g_ict_exact_weight);
         std::cout << "\n" << mi.stage_table << "\n";
         print_stage_correspondence(mi);
         mine.push_back(mi);
