@@ -544,6 +544,19 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
     for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     const int n = std::min<int>(g_worst, static_cast<int>(order.size()));
     std::partial_sort(order.begin(), order.begin() + n, order.end(), [&](int a, int b) { return face[a] > face[b]; });
+    {
+      // Normal and tangential parts of the face error (the true head's vertex normals).
+      const RowMatX3d TN = vertex_normals(truth.skin);
+      std::vector<double> normal_part, tangential_part;
+      for (size_t i = 0; i < order.size(); ++i) {
+        const Eigen::Vector3d e = on_truth(ict[i].position) - truth.skin.V.row(static_cast<int>(i)).transpose();
+        const Eigen::Vector3d n = TN.row(static_cast<int>(i)).transpose();
+        normal_part.push_back(std::abs(n.dot(e)));
+        tangential_part.push_back((e - n.dot(e) * n).norm());
+      }
+      std::cout << "  face error along the true normal: " << fmt4(stats(normal_part)) << "; tangential: "
+                << fmt4(stats(tangential_part)) << " (mean / median / p95 / max, mm)\n";
+    }
     std::cout << "  worst face vertices (ICT index: error per stage, mm; final error vector x left / y up / z forward):\n";
     for (int k = 0; k < n; ++k) {
       const int i = order[k];
