@@ -311,6 +311,11 @@ bool g_ict_clip = false;
 // iteration cap (30), which brings the face median from 0.24 to 0.22 mm.
 // --set ict_tolerance=T.
 double g_ict_tolerance = 1e-5;
+// Local fitting's blend fall-off for the ICT template, as a fraction of the
+// scan's diagonal: 4/30 instead of the thesis's 1/30 (the asset's default)
+// carries the boxes' maps farther over the forehead and cheeks, face median
+// 0.22 -> 0.20 mm on the realistic scan (docs/fit.md). --set ict_falloff=F.
+double g_ict_falloff = 4.0 / 30.0;
 /// --set ict_only=1: of the realistic scan's fits, only the ICT template's.
 bool g_ict_only = false;
 /// --set worst=N: print the N face vertices with the largest error (ICT template run).
@@ -766,6 +771,7 @@ int main(int argc, char** argv) {
       else if (key == "ict_exact_weight") g_ict_exact_weight = v;
       else if (key == "ict_icp_share") g_ict_icp_share = v;
       else if (key == "ict_tolerance") g_ict_tolerance = v;
+      else if (key == "ict_falloff") g_ict_falloff = v;
       else if (key == "ict_clip") g_ict_clip = v != 0.0;
       else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
       else if (key == "behind_opening") fo.global.behind_opening = v;
@@ -1024,6 +1030,7 @@ int main(int argc, char** argv) {
         fi.global.stiff_membrane = g_open_membrane;
         fi.global.tolerance = g_ict_tolerance;
         fi.affine_icp_landmark_share = g_ict_icp_share;
+        fi.local.falloff = g_ict_falloff;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true, g_ict_exact_weight);
