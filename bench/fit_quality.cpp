@@ -695,6 +695,16 @@ int main(int argc, char** argv) {
       else if (key == "icp_landmark_share") fo.affine_icp_landmark_share = v;
       else if (key == "found_weight") fo.found_landmark_weight = v;
       else if (key == "found_affine_share") fo.found_landmark_affine_share = v;
+      // The found landmarks as anchors of global fitting's stiff start
+      // (docs/fit.md, "Tried against the slide"): their factor, its decay
+      // with κ, each detector group's share of it.
+      else if (key == "stiff_lm_factor") fo.found_landmark_stiff_factor = v;
+      else if (key == "stiff_decay") fo.global.stiff_decay = v;
+      else if (key == "anchor_jaw") flo.anchor_groups[0] = v;
+      else if (key == "anchor_brows") flo.anchor_groups[1] = v;
+      else if (key == "anchor_nose") flo.anchor_groups[2] = v;
+      else if (key == "anchor_eyes") flo.anchor_groups[3] = v;
+      else if (key == "anchor_mouth") flo.anchor_groups[4] = v;
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
       else if (key == "open_rings") g_open_rings = static_cast<int>(v);

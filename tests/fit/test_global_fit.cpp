@@ -1,6 +1,7 @@
 // Stage 3 of scan fitting: global energy minimisation of the control vertices.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 
 #include "fit/fit_fixtures.h"
@@ -119,6 +120,72 @@ TEST(GlobalFit, StiffMembraneMovesTheMeshAsAWhole) {
   EXPECT_LT(3.0 * spread(r1.V), spread(r0.V));
   fit::GlobalFitOptions bad;
   bad.membrane = -1.0;
+  EXPECT_THROW(fit::fit_global(m, scan, bad), InvalidInput);
+}
+
+// The stiff start's landmark factor. An open tube (radius 1, length 2)
+// fitted to points on a longer tube of the same radius: a slide along the
+// axis is invisible to the data, as the neck's vertical is on a head.
+// Landmarks on it ask for a slide of 0.1. Weak landmarks (ω 0.2, the
+// detector's 10 × 0.02) move the tube only a little; weighted 100 × more
+// during the stiff start they move it as a whole (the membrane keeps its
+// shape), and the soft phase keeps the slide.
+TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
+  constexpr int kSegments = 24, kRings = 21;
+  TriMesh m;
+  m.V.resize(kSegments * kRings, 3);
+  for (int r = 0; r < kRings; ++r)
+    for (int k = 0; k < kSegments; ++k) {
+      const double a = 2.0 * M_PI * k / kSegments;
+      m.V.row(r * kSegments + k) << std::cos(a), std::sin(a), -1.0 + 2.0 * r / (kRings - 1);
+    }
+  m.F.resize(2 * kSegments * (kRings - 1), 3);
+  for (int r = 0; r + 1 < kRings; ++r)
+    for (int k = 0; k < kSegments; ++k) {
+      const int a = r * kSegments + k, b = r * kSegments + (k + 1) % kSegments;
+      const int f = 2 * (r * kSegments + k);
+      m.F.row(f) << a, b, b + kSegments;
+      m.F.row(f + 1) << a, b + kSegments, a + kSegments;
+    }
+  PointCloud scan;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  scan.P.resize(20000, 3);
+  for (int i = 0; i < scan.P.rows(); ++i) {
+    const double a = 2.0 * M_PI * U(rng);
+    scan.P.row(i) << std::cos(a), std::sin(a), -2.0 + 4.0 * U(rng);
+  }
+  const Eigen::Vector3d slide(0.0, 0.0, 0.1);
+  fit::GlobalFitOptions o;
+  o.landmark_weight = 0.2;
+  for (int f = 0; f < m.num_faces(); f += m.num_faces() / 8) {
+    fit::SurfaceTarget l;
+    l.face = f;
+    l.bary = Eigen::Vector3d::UnitX();
+    l.target = m.V.row(m.F(f, 0)).transpose() + slide;
+    o.landmarks.push_back(l);
+  }
+  auto moved = [&](const RowMatX3d& V) { return (V.col(2) - m.V.col(2)).mean(); };
+  const fit::GlobalFitResult weak = fit::fit_global(m, scan, o);
+  fit::GlobalFitOptions anchored = o;
+  anchored.stiff_landmark_factor = 100.0;
+  const fit::GlobalFitResult r = fit::fit_global(m, scan, anchored);
+  std::cout << "slide of the tube (of 0.1): weak landmarks " << moved(weak.V) << ", anchored " << moved(r.V) << "\n";
+  // The tube stays on the points (radius within 1% of 1; the scan's points
+  // beyond its ends are not fitted), and slides: measured 0.041 anchored
+  // against 0.0067 with the weak landmarks alone (the data's closest points,
+  // fixed during each solve, hold every step back).
+  const Eigen::VectorXd radius = r.V.leftCols(2).rowwise().norm();
+  EXPECT_LT((radius.array() - 1.0).abs().maxCoeff(), 0.01);
+  EXPECT_GT(moved(r.V), 0.3 * slide.z());
+  EXPECT_GT(moved(r.V), 4.0 * moved(weak.V));
+  // Landmarks with no share of the factor (SurfaceTarget::anchor 0) pull as
+  // the weak ones do.
+  fit::GlobalFitOptions unanchored = anchored;
+  for (fit::SurfaceTarget& l : unanchored.landmarks) l.anchor = 0.0;
+  EXPECT_NEAR(moved(fit::fit_global(m, scan, unanchored).V), moved(weak.V), 1e-9);
+  fit::GlobalFitOptions bad = o;
+  bad.stiff_landmark_factor = -1.0;
   EXPECT_THROW(fit::fit_global(m, scan, bad), InvalidInput);
 }
 

@@ -237,9 +237,11 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
   auto match_landmarks = [&](const std::vector<std::pair<std::string, Eigen::Vector3d>>& given,
-                             const std::vector<double>& weights) {
+                             const std::vector<double>& weights, const std::vector<double>& anchors = {}) {
     if (!weights.empty() && weights.size() != given.size())
       throw InvalidInput("the landmark weights do not match the landmarks in number");
+    if (!anchors.empty() && anchors.size() != given.size())
+      throw InvalidInput("the landmark anchors do not match the landmarks in number");
     for (size_t li = 0; li < given.size(); ++li) {
       const auto& [name, target] = given[li];
       const double lw = weights.empty() ? 1.0 : weights[li];
@@ -253,7 +255,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       }
       if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
         throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-      landmark_targets.push_back({it->face, it->bary, target, lw});
+      landmark_targets.push_back({it->face, it->bary, target, lw, anchors.empty() ? 1.0 : anchors[li]});
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
       lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
@@ -319,7 +321,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     std::vector<double> weights = found.weights;
     if (weights.empty()) weights.assign(found.landmarks.size(), 1.0);
     for (double& w : weights) w *= options.found_landmark_weight;
-    match_landmarks(found.landmarks, weights);
+    match_landmarks(found.landmarks, weights, found.anchors);
     result.found_landmarks = static_cast<int>(landmark_targets.size());
     if (!landmark_targets.empty() && options.found_landmark_affine_share > 0.0) affine_icp();
     result.landmark_seconds = seconds_since(t_detect);
@@ -373,6 +375,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o3.binding_edges = model.binding_edges;
   o3.constrained_vertices = model.constrained_vertices;
   o3.stiff_vertices = model.stiff_vertices;
+  if (!user_landmarks) o3.stiff_landmark_factor = options.found_landmark_stiff_factor;
   o3.scan_clip_planes = result.initial.final_scan_planes;
   o3.landmarks = landmark_targets;
   if (!o3.reporter) o3.reporter = options.reporter;

@@ -62,6 +62,9 @@ struct FitModel;
 struct FoundLandmarks {
   std::vector<std::pair<std::string, Eigen::Vector3d>> landmarks;
   std::vector<double> weights;
+  /// Each one's share of global fitting's stiff-start factor
+  /// (SurfaceTarget::anchor; empty: all 1).
+  std::vector<double> anchors;
   std::vector<std::string> warnings;
 };
 
@@ -104,6 +107,14 @@ struct FitOptions {
   /// Their share of the second affine ICP's weight (0: no second ICP; the
   /// found landmarks then act in global fitting only).
   double found_landmark_affine_share = 0.1;
+  /// Global fitting's stiff start weights the found landmarks by up to this
+  /// factor more (GlobalFitOptions::stiff_landmark_factor, relaxed with κ,
+  /// each landmark by its FoundLandmarks::anchors share; 1: off). 300 with
+  /// the detector's nose and mouth (fit/found_landmarks.h): they place the
+  /// face while the mesh still moves as a whole, which the closest points
+  /// cannot (covered face on random heads 0–7 0.01–0.13 mm better or
+  /// within 0.02 mm; docs/fit.md, "Tried against the slide").
+  double found_landmark_stiff_factor = 300.0;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.

@@ -48,6 +48,7 @@ LandmarkSource facial_landmark_source(std::shared_ptr<const detect::FaceLandmark
       }
       found.landmarks.emplace_back(l.name, l.position);
       found.weights.push_back(w);
+      found.anchors.push_back(options.anchor_groups[static_cast<size_t>(l.group)]);
     }
     return found;
   };

@@ -10,6 +10,7 @@
 //
 // The generic model needs the annotations' 68 Multi-PIE landmarks by the
 // detector's names; a model without them gets no landmarks (a warning).
+#include <array>
 #include <memory>
 #include <string>
 
@@ -24,6 +25,13 @@ struct FoundLandmarkOptions {
   /// the stage-1 map (the detector's per-point scatter, docs/detect.md);
   /// 0: the group's weight alone.
   double uncertainty_reference_mm = 0.0;
+  /// Each group's share of global fitting's stiff-start landmark factor
+  /// (FoundLandmarks::anchors, FitOptions::found_landmark_stiff_factor; by
+  /// detect::LandmarkGroup: jaw, brows, nose, eyes, mouth). Nose and mouth
+  /// only: the detector's brows and eyes carry biases of 1.5–3 mm that
+  /// change sign between heads, and anchoring them too moved random head 5's
+  /// face 0.17 mm further off (docs/fit.md).
+  std::array<double, detect::kLandmarkGroupCount> anchor_groups = {0.0, 0.0, 1.0, 0.0, 1.0};
 };
 
 /// A landmark source over a loaded detector (shared: one model file serves

@@ -67,6 +67,8 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
     if (v < 0 || v >= nv) throw InvalidInput("a constrained vertex index is out of range");
   for (int v : o.stiff_vertices)
     if (v < 0 || v >= nv) throw InvalidInput("a stiff vertex index is out of range");
+  if (!(o.stiff_landmark_factor >= 0.0 && o.stiff_decay >= 0.0))
+    throw InvalidInput("the stiff start's landmark factor and its decay must be non-negative");
   if (!(o.point_to_plane >= 0.0 && o.point_to_plane <= 1.0))
     throw InvalidInput("the point-to-plane share must lie in [0, 1]");
   if (!(o.mesh_to_scan >= 0.0 && o.landmark_weight >= 0.0 && o.mesh_to_scan_tangential > 0.0))
@@ -74,7 +76,7 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
   if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");
   for (const SurfaceTarget& l : o.landmarks)
     if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite() ||
-        !(l.weight >= 0.0))
+        !(l.weight >= 0.0) || !(l.anchor >= 0.0))
       throw InvalidInput("a landmark constraint names a face out of range or has non-finite coordinates");
 }
 
@@ -238,6 +240,12 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
   double previous_energy = -1.0;
   double lambda = std::max(o.smoothness, o.smoothness_initial);
   double kappa = std::max(o.membrane, o.membrane_initial);
+  const double kappa_start = kappa;
+  // The share of the stiff start left at membrane weight k (see the options).
+  auto stiff_share = [&](double k) {
+    if (!(k > o.membrane) || !(kappa_start > o.membrane)) return 0.0;
+    return std::pow((k - o.membrane) / (kappa_start - o.membrane), o.stiff_decay);
+  };
   const double tau = o.huber_scale * diag;
   Eigen::VectorXd w(np);
   for (int iter = 0; iter < std::max(1, o.max_iterations); ++iter) {
@@ -245,6 +253,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     GlobalFitIteration it;
     it.smoothness = lambda;
     it.membrane = kappa;
+    const double share = stiff_share(kappa);
     const ClosestPoints cp = index.closest_points(P);
     TriMesh current_mesh;
     current_mesh.V = result.V;
@@ -364,9 +373,13 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       }
     }
     // Landmark constraints.
+    // A landmark's weight relative to ω (its own, times the stiff start's factor).
+    auto landmark_scale = [&](const SurfaceTarget& l) {
+      return l.weight * (1.0 + (o.stiff_landmark_factor - 1.0) * l.anchor * share);
+    };
     for (const SurfaceTarget& l : o.landmarks) {
       const int f = l.face;
-      const double wl = o.landmark_weight * l.weight;
+      const double wl = o.landmark_weight * landmark_scale(l);
       for (int i = 0; i < 3; ++i) {
         rhs.row(mesh.F(f, i)) += wl * l.bary[i] * l.target.transpose();
         for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += wl * l.bary[i] * l.bary[j];
@@ -405,7 +418,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     for (const SurfaceTarget& l : o.landmarks) {
       Eigen::Vector3d q = Eigen::Vector3d::Zero();
       for (int i = 0; i < 3; ++i) q += l.bary[i] * X.row(mesh.F(l.face, i)).transpose();
-      it.e_landmark += l.weight * (q - l.target).squaredNorm();
+      it.e_landmark += landmark_scale(l) * (q - l.target).squaredNorm();
     }
     it.e_smooth = displacement ? (L * (X - V0)).squaredNorm() : (L * X).squaredNorm();
     if (use_membrane)

@@ -107,6 +107,9 @@ struct SurfaceTarget {
   Eigen::Vector3d bary = Eigen::Vector3d::Zero();
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
   double weight = 1.0;  ///< relative (× landmark_weight)
+  /// Its share of the stiff start's landmark factor (GlobalFitOptions::
+  /// stiff_landmark_factor): 1 all of it, 0 none.
+  double anchor = 1.0;
 };
 
 struct GlobalFitOptions {
@@ -136,6 +139,15 @@ struct GlobalFitOptions {
   /// scan's eyes 1.92 → 1.25 mm, typical heads a little better too; 2 the same.
   std::vector<int> stiff_vertices;
   double stiff_membrane = 0.5;
+  /// The landmarks anchor the stiff start: while κ is above its final
+  /// value a landmark's weight is ω × (1 + (stiff_landmark_factor − 1) a s),
+  /// a its SurfaceTarget::anchor and s = ((κ − κ_final) / (κ_initial −
+  /// κ_final))^stiff_decay the share of the stiff start left (1 at the first
+  /// iteration, 0 once κ is final; stiff_decay 1 halves it with κ, 0 holds
+  /// it until κ is final). 1: off (the default here; fit_scan sets it for
+  /// the landmarks it finds on the scan, FitOptions::found_landmark_stiff_factor).
+  double stiff_landmark_factor = 1.0;
+  double stiff_decay = 1.0;
   /// μ and ν.
   double binding = 1.0;
   double constraint = 10.0;
