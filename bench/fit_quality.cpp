@@ -316,6 +316,10 @@ double g_ict_tolerance = 1e-5;
 // carries the boxes' maps farther over the forehead and cheeks, face median
 // 0.22 -> 0.20 mm on the realistic scan (docs/fit.md). --set ict_falloff=F.
 double g_ict_falloff = 4.0 / 30.0;
+// Global fitting's final membrane weight for the ICT template: 0.1 instead
+// of the asset's 0.02 (0.05-0.4 give the same: face median 0.20 -> 0.19 mm;
+// docs/fit.md). --set ict_membrane=K.
+double g_ict_membrane = 0.1;
 /// --set ict_only=1: of the realistic scan's fits, only the ICT template's.
 bool g_ict_only = false;
 /// --set worst=N: print the N face vertices with the largest error (ICT template run).
@@ -772,6 +776,7 @@ int main(int argc, char** argv) {
       else if (key == "ict_icp_share") g_ict_icp_share = v;
       else if (key == "ict_tolerance") g_ict_tolerance = v;
       else if (key == "ict_falloff") g_ict_falloff = v;
+      else if (key == "ict_membrane") g_ict_membrane = v;
       else if (key == "ict_clip") g_ict_clip = v != 0.0;
       else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
       else if (key == "behind_opening") fo.global.behind_opening = v;
@@ -1031,6 +1036,7 @@ int main(int argc, char** argv) {
         fi.global.tolerance = g_ict_tolerance;
         fi.affine_icp_landmark_share = g_ict_icp_share;
         fi.local.falloff = g_ict_falloff;
+        fi.global.membrane = g_ict_membrane;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true, g_ict_exact_weight);
