@@ -317,6 +317,10 @@ double g_ict_tolerance = 1e-5;
 // carries the boxes' maps farther over the forehead and cheeks, face median
 // 0.22 -> 0.20 mm on the realistic scan (docs/fit.md). --set ict_falloff=F.
 double g_ict_falloff = 4.0 / 30.0;
+// Global fitting's final membrane weight for the ICT template: 0.1 instead
+// of the asset's 0.02 (0.05-0.4 give the same: face median 0.20 -> 0.19 mm;
+// docs/fit.md). --set ict_membrane=K.
+double g_ict_membrane = 0.1;
 /// --set ict_only=1: of the realistic scan's fits, only the ICT template's.
 bool g_ict_only = false;
 /// --set worst=N: print the N face vertices with the largest error (ICT template run).
@@ -769,6 +773,16 @@ int main(int argc, char** argv) {
       else if (key == "icp_landmark_share") fo.affine_icp_landmark_share = v;
       else if (key == "found_weight") fo.found_landmark_weight = v;
       else if (key == "found_affine_share") fo.found_landmark_affine_share = v;
+      // The found landmarks as anchors of global fitting's stiff start
+      // (docs/fit.md, "Tried against the slide"): their factor, its decay
+      // with κ, each detector group's share of it.
+      else if (key == "stiff_lm_factor") fo.found_landmark_stiff_factor = v;
+      else if (key == "stiff_decay") fo.global.stiff_decay = v;
+      else if (key == "anchor_jaw") flo.anchor_groups[0] = v;
+      else if (key == "anchor_brows") flo.anchor_groups[1] = v;
+      else if (key == "anchor_nose") flo.anchor_groups[2] = v;
+      else if (key == "anchor_eyes") flo.anchor_groups[3] = v;
+      else if (key == "anchor_mouth") flo.anchor_groups[4] = v;
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
       else if (key == "open_rings") g_open_rings = static_cast<int>(v);
@@ -778,6 +792,7 @@ int main(int argc, char** argv) {
       else if (key == "ict_icp_share") g_ict_icp_share = v;
       else if (key == "ict_tolerance") g_ict_tolerance = v;
       else if (key == "ict_falloff") g_ict_falloff = v;
+      else if (key == "ict_membrane") g_ict_membrane = v;
       else if (key == "ict_clip") g_ict_clip = v != 0.0;
       else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
       else if (key == "behind_opening") fo.global.behind_opening = v;
@@ -1037,6 +1052,7 @@ int main(int argc, char** argv) {
         fi.global.tolerance = g_ict_tolerance;
         fi.affine_icp_landmark_share = g_ict_icp_share;
         fi.local.falloff = g_ict_falloff;
+        fi.global.membrane = g_ict_membrane;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true, g_ict_exact_weight);
