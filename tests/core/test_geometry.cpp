@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include "headforge/core/errors.h"
+
 #include "helpers.h"
 
 namespace headforge {
@@ -56,6 +60,32 @@ TEST(Geometry, DegenerateFacesAreIgnored) {
   EXPECT_EQ(n.row(4).norm(), 0.0);
   const RowMatX3d vn = vertex_normals(m);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(vn.row(i).norm(), 1.0, 1e-12);
+}
+
+TEST(Geometry, NormalTurningOfTetrahedronAndSpheres) {
+  // The corner tetrahedron: its three axis faces meet at 90° (normals −x,
+  // −y, −z), each meets the slanted face (normal (1,1,1)/√3) at
+  // acos(−1/√3) = 125.26°, a fold.
+  const TriMesh t = test::tetrahedron();
+  const NormalTurning nt = normal_turning(t);
+  const double slanted = std::acos(-1.0 / std::sqrt(3.0)) * 180.0 / M_PI;
+  EXPECT_EQ(nt.edges, 6);
+  EXPECT_EQ(nt.folded, 3);
+  EXPECT_NEAR(nt.mean_degrees, 0.5 * (90.0 + slanted), 1e-9);
+  EXPECT_NEAR(nt.p95_degrees, slanted, 1e-9);
+  // Only the edges between two masked faces: the three axis faces.
+  const NormalTurning axes = normal_turning(t, {1, 1, 1, 0});
+  EXPECT_EQ(axes.edges, 3);
+  EXPECT_EQ(axes.folded, 0);
+  EXPECT_NEAR(axes.mean_degrees, 90.0, 1e-9);
+  EXPECT_THROW(normal_turning(t, {1, 1}), InvalidInput);
+  // A smooth surface sampled twice as finely turns half as much from face
+  // to face (geodesic spheres: edge angles ∝ edge length, to within the
+  // spread of the geodesic edge lengths, a few per cent).
+  const NormalTurning s3 = normal_turning(test::geodesic_sphere(1.0, 3));
+  const NormalTurning s4 = normal_turning(test::geodesic_sphere(1.0, 4));
+  EXPECT_EQ(s3.folded, 0);
+  EXPECT_NEAR(s4.mean_degrees / s3.mean_degrees, 0.5, 0.03);
 }
 
 TEST(Geometry, BoundingBox) {

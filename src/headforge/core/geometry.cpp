@@ -1,6 +1,10 @@
 #include "headforge/core/geometry.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include "headforge/core/errors.h"
+#include "headforge/core/topology.h"
 
 namespace headforge {
 
@@ -52,6 +56,35 @@ RowMatX3d vertex_normals(const TriMesh& mesh, NormalWeighting weighting) {
     if (len > 0) n.row(i) /= len;
   }
   return n;
+}
+
+
+NormalTurning normal_turning(const TriMesh& mesh, const std::vector<char>& face_mask) {
+  if (!face_mask.empty() && face_mask.size() != static_cast<size_t>(mesh.num_faces()))
+    throw InvalidInput("normal_turning: the face mask has " + std::to_string(face_mask.size()) + " entries for " +
+                       std::to_string(mesh.num_faces()) + " faces");
+  const Topology topo = build_topology(mesh);
+  const RowMatX3d n = face_normals(mesh);
+  auto counted = [&](int f) { return face_mask.empty() || face_mask[static_cast<size_t>(f)] != 0; };
+  std::vector<double> angles;
+  NormalTurning t;
+  for (size_t e = 0; e < topo.edges.size(); ++e) {
+    if (topo.edge_face_count[e] != 2) continue;
+    const int f0 = topo.edge_faces[e][0], f1 = topo.edge_faces[e][1];
+    if (!counted(f0) || !counted(f1) || n.row(f0).squaredNorm() == 0.0 || n.row(f1).squaredNorm() == 0.0) continue;
+    const double c = std::clamp(n.row(f0).dot(n.row(f1)), -1.0, 1.0);
+    angles.push_back(std::acos(c) * 180.0 / M_PI);
+    t.folded += c < 0.0;
+  }
+  t.edges = static_cast<int>(angles.size());
+  if (angles.empty()) return t;
+  double sum = 0.0;
+  for (double a : angles) sum += a;
+  t.mean_degrees = sum / static_cast<double>(angles.size());
+  const size_t k = static_cast<size_t>(0.95 * static_cast<double>(angles.size() - 1));
+  std::nth_element(angles.begin(), angles.begin() + static_cast<std::ptrdiff_t>(k), angles.end());
+  t.p95_degrees = angles[k];
+  return t;
 }
 
 }  // namespace headforge
