@@ -687,6 +687,9 @@ int main(int argc, char** argv) {
       else if (key == "max_iterations") fo.global.max_iterations = static_cast<int>(v);
       else if (key == "tolerance") fo.global.tolerance = v;
       else if (key == "falloff") fo.local.falloff = v;
+      else if (key == "local_iterations") fo.local.max_iterations = static_cast<int>(v);
+      else if (key == "local_point_to_plane") fo.local.point_to_plane = v != 0.0;
+      else if (key == "local_max_points") fo.local.max_points = static_cast<int>(v);
       else if (key == "stiff_membrane") fo.global.stiff_membrane = v;
       else if (key == "lm_uncertainty") flo.uncertainty_reference_mm = v;
       else if (key == "point_to_plane") fo.global.point_to_plane = v;

@@ -2,6 +2,9 @@
 // are displaced onto the data as well as the newer vertices.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/fit_scan.h"
 #include "headforge/fit/generic_model.h"
@@ -30,23 +33,43 @@ Split distances(const FitResult& r, const TriMesh& scan, int nv0) {
   return s;
 }
 
-TEST(MeshScanDetails, ControlVerticesLandOnTheScanSurface) {
-  HEADFORGE_REQUIRE_DATA(path, "scans/lee_perry_smith/LeePerrySmith.obj");
+// The Lee Perry-Smith scan as headforge fit takes it (its vertices the
+// points, its triangles the detail target) and the generic model.
+struct MeshScanCase {
+  TriMesh mesh;
+  PointCloud scan;
+  generic::GenericHead head;
+  FitModel model;
+  FitOptions options;
+};
+
+MeshScanCase mesh_scan_case(const std::filesystem::path& path, bool with_normals) {
+  MeshScanCase c;
   io::ReadOptions ro;
   ro.read_materials = false;
-  const TriMesh mesh = io::read_mesh(path, ro);
-  PointCloud scan;
-  scan.P = mesh.V;
-  const generic::GenericHead head = generic::load_generic_head();
-  const FitModel model = fit_model_from(head);
-  FitOptions o;
+  c.mesh = io::read_mesh(path, ro);
+  c.scan.P = c.mesh.V;
+  if (with_normals && c.mesh.N.rows() == c.mesh.V.rows()) c.scan.N = c.mesh.N;  // as headforge fit does
+  c.head = generic::load_generic_head();
+  c.model = fit_model_from(c.head);
+  c.options.scan_faces = c.mesh.F;
+  return c;
+}
+
+TEST(MeshScanDetails, ControlVerticesLandOnTheScanSurface) {
+  HEADFORGE_REQUIRE_DATA(path, "scans/lee_perry_smith/LeePerrySmith.obj");
+  const MeshScanCase c = mesh_scan_case(path, false);
+  const TriMesh& mesh = c.mesh;
+  const PointCloud& scan = c.scan;
+  const FitModel& model = c.model;
+  FitOptions o = c.options;
   o.levels = 1;
-  o.scan_faces = mesh.F;
   const FitResult r = fit_scan(model, scan, o);
   const Split with = distances(r, mesh, model.control.num_vertices());
   // Measured (1 level, scan diagonal 12.8): mean distance of the control
-  // vertices 0.0011 against 0.0030 for the newer ones; without control
-  // details 0.0160 against 0.0074.
+  // vertices 0.0006 against 0.0014 for the newer ones; without control
+  // details 0.0129 against 0.0023 (before point-to-plane local fitting
+  // 0.0011 / 0.0030 and 0.0160 / 0.0074).
   // The control vertices are displaced onto the surface like the others
   // (they are not where normal lines reach into creases first).
   EXPECT_LT(with.control, with.newer);
@@ -60,6 +83,65 @@ TEST(MeshScanDetails, ControlVerticesLandOnTheScanSurface) {
   std::printf("finest-level distance to the scan: control %.4f / newer %.4f (with control details), %.4f / %.4f "
               "(without)\n",
               with.control, with.newer, without.control, without.newer);
+}
+
+// The ear region's faces on a level: the faces descending from control
+// faces whose three corners the annotations' "ears" region holds (face g of
+// level L descends from control face g / 4^L).
+std::vector<char> ear_faces(const generic::GenericHead& head, int level) {
+  const generic::Region* ears = head.annotations.find_region("ears");
+  EXPECT_NE(ears, nullptr);
+  std::vector<char> in(static_cast<size_t>(head.control.num_vertices()), 0);
+  if (ears)
+    for (int v : ears->vertices) in[static_cast<size_t>(v)] = 1;
+  const int per = 1 << (2 * level);
+  std::vector<char> mask(static_cast<size_t>(head.control.num_faces()) * static_cast<size_t>(per), 0);
+  for (int f = 0; f < head.control.num_faces(); ++f) {
+    const bool e = in[head.control.F(f, 0)] && in[head.control.F(f, 1)] && in[head.control.F(f, 2)];
+    for (int k = 0; k < per; ++k) mask[static_cast<size_t>(f) * per + k] = e;
+  }
+  return mask;
+}
+
+TEST(MeshScanDetails, EarsFollowTheScanWithoutCrumpling) {
+  HEADFORGE_REQUIRE_DATA(path, "scans/lee_perry_smith/LeePerrySmith.obj");
+  const MeshScanCase c = mesh_scan_case(path, true);
+  const std::vector<char> mask = ear_faces(c.head, c.options.levels);
+  auto ears_of = [&](const FitResult& r) {
+    TriMesh finest;
+    finest.V = r.hierarchy.levels.back();
+    finest.F = r.hierarchy.faces;
+    return normal_turning(finest, mask);
+  };
+  const FitResult r = fit_scan(c.model, c.scan, c.options);
+  const NormalTurning after = ears_of(r);
+  std::printf("ears at level %d: mean turn %.2f deg, p95 %.2f, folded %d of %d edges; subdivision stage mean %.5f\n",
+              c.options.levels, after.mean_degrees, after.p95_degrees, after.folded, after.edges, r.stages.back().mean);
+  // The smooth surface of the fitted control mesh subdivided without
+  // details turns by 4.3° on average over these edges and has no fold; the
+  // generic head's own ear 3.7°. Measured with the ear boxes fitted to
+  // convergence: 7.5° and 154 folded of 42,376 edges (what remains is at the
+  // scan's creases: the inner rim of the helix, the lobe); before
+  // (point-to-point, 12 iterations, the ears left behind the scan's): 9.6°
+  // and 539 folded. The bounds sit a third of the way from the better value
+  // to the worse.
+  EXPECT_LT(after.mean_degrees, 8.2);
+  EXPECT_LT(after.folded, 280);
+  if (test::sanitized_build()) return;
+  FitOptions thesis = c.options;
+  thesis.local.point_to_plane = false;
+  thesis.local.max_iterations = 12;
+  const FitResult rb = fit_scan(c.model, c.scan, thesis);
+  const NormalTurning before = ears_of(rb);
+  std::printf("with point-to-point local fitting, 12 iterations: mean turn %.2f deg, folded %d; subdivision %.5f\n",
+              before.mean_degrees, before.folded, rb.stages.back().mean);
+  EXPECT_GT(before.mean_degrees, after.mean_degrees + 1.0);
+  EXPECT_GT(before.folded, 2 * after.folded);
+  // The whole scan is followed about as closely (subdivision-stage mean
+  // distance over the bust, where the ears are a small part: 0.0641 before,
+  // 0.0648 after, +1.1%; with the facial landmark detector, as headforge fit
+  // runs, 0.0673 → 0.0652): within 2%.
+  EXPECT_LT(r.stages.back().mean, 1.02 * rb.stages.back().mean);
 }
 
 }  // namespace

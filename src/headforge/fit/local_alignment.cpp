@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/core/topology.h"
 
@@ -57,6 +58,12 @@ BoxFit fit_box(const FeatureBox& box, const RowMatX3d& generic_V, const TriMesh&
   std::vector<int> pts;
   for (int p = 0; p < scan_generic.rows(); ++p)
     if (inside(box, scan_generic.row(p).transpose())) pts.push_back(p);
+  if (o.max_points > 0 && static_cast<int>(pts.size()) > o.max_points) {
+    const size_t stride = (pts.size() + static_cast<size_t>(o.max_points) - 1) / static_cast<size_t>(o.max_points);
+    size_t k = 0;
+    for (size_t i = 0; i < pts.size(); i += stride) pts[k++] = pts[i];
+    pts.resize(k);
+  }
   out.report.vertices = static_cast<int>(verts.size());
   out.report.points = static_cast<int>(pts.size());
   if (faces.empty() || static_cast<int>(pts.size()) < o.min_points) {
@@ -92,6 +99,7 @@ BoxFit fit_box(const FeatureBox& box, const RowMatX3d& generic_V, const TriMesh&
   MeshIndex index(X, F, mio);
   const int np = static_cast<int>(P.rows());
   RowMatX3d Q(np, 3);
+  RowMatX3d Nq = RowMatX3d::Zero(np, 3);
   Eigen::VectorXd w(np);
   auto weighted_rms = [&](const Eigen::Matrix3d& Mm, const Eigen::Vector3d& tt) {
     double s = 0.0, ws = 0.0;
@@ -108,6 +116,10 @@ BoxFit fit_box(const FeatureBox& box, const RowMatX3d& generic_V, const TriMesh&
     Xt.rowwise() += (c + t).transpose();
     index.update_positions(Xt);
     const ClosestPoints cp = index.closest_points(P);
+    TriMesh part;
+    part.V = Xt;
+    part.F = F;
+    const RowMatX3d FN = o.point_to_plane ? face_normals(part) : RowMatX3d();
     std::vector<double> d(cp.distance.data(), cp.distance.data() + np);
     std::nth_element(d.begin(), d.begin() + np / 2, d.end());
     const double cutoff = std::max(o.outlier_min * diag, o.outlier_factor * d[np / 2]);
@@ -120,6 +132,7 @@ BoxFit fit_box(const FeatureBox& box, const RowMatX3d& generic_V, const TriMesh&
         for (int k = 0; k < 3; ++k)
           if (topo.is_boundary_edge(topo.face_edges(f, k)) && cp.bary(p, (k + 2) % 3) < 1e-9) wp = 0.0;
         Q.row(p) = cp.bary(p, 0) * X.row(F(f, 0)) + cp.bary(p, 1) * X.row(F(f, 1)) + cp.bary(p, 2) * X.row(F(f, 2));
+        if (o.point_to_plane) Nq.row(p) = FN.row(f);
       }
       w[p] = wp;
       used += wp > 0.0;
@@ -138,12 +151,24 @@ BoxFit fit_box(const FeatureBox& box, const RowMatX3d& generic_V, const TriMesh&
         const Eigen::Vector3d r = c + M * q + t - P.row(p).transpose();
         const double ww = w[p] / wsum;
         // J row i: ∂r_i/∂M(i,j) = q_j, ∂r_i/∂t_i = 1.
+        const double wp = o.point_to_plane ? o.point_share * ww : ww;
         for (int i = 0; i < 3; ++i) {
           Eigen::Matrix<double, 12, 1> J = Eigen::Matrix<double, 12, 1>::Zero();
           J.segment<3>(3 * i) = q;
           J[9 + i] = 1.0;
+          H.noalias() += wp * J * J.transpose();
+          g.noalias() += wp * r[i] * J;
+        }
+        if (o.point_to_plane) {
+          // Along the projection's face normal n: n·r, J = Σ_i n_i J_i.
+          const Eigen::Vector3d n = Nq.row(p).transpose();
+          Vec12 J;
+          for (int i = 0; i < 3; ++i) {
+            J.segment<3>(3 * i) = n[i] * q;
+            J[9 + i] = n[i];
+          }
           H.noalias() += ww * J * J.transpose();
-          g.noalias() += ww * r[i] * J;
+          g.noalias() += ww * n.dot(r) * J;
         }
       }
       for (size_t e = 0; e < edge_vec.size(); ++e) {

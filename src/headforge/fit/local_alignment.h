@@ -9,9 +9,13 @@
 // minimises
 //
 //   E_local = E_dist + k E_stretch
-//   E_dist    = (1 / Σ w_p) Σ_{p ∈ P^b} w_p |Π(p) − p|²  over the scan points
-//               inside the box (mapped by the stage-1 transform), Π the
-//               projection on the transformed part;
+//   E_dist    = (1 / Σ w_p) Σ_{p ∈ P^b} w_p [ (n_p·(Π(p) − p))² + α |Π(p) − p|² ]
+//               over the scan points inside the box (mapped by the stage-1
+//               transform), Π the projection on the transformed part and n_p
+//               the normal of the triangle it falls on: point-to-plane with
+//               a share α (`point_share`) of point-to-point, as the affine
+//               ICP of stage 1 (`point_to_plane` false: the thesis's
+//               point-to-point |Π(p) − p|² alone);
 //   E_stretch = (|G^b|_diag²) mean_e ((|M_b e| − r_e) / r_e)²  over the
 //               part's edges, r_e the length before this stage: relative
 //               stretch, expressed at the size of the part, so that k is
@@ -70,7 +74,7 @@ struct LocalAlignOptions {
   double falloff = 1.0 / 30.0;
   BlendMode blend = BlendMode::BoxBoundary;
   /// Outer iterations (new projections) and Gauss–Newton steps per iteration.
-  int max_iterations = 12;
+  int max_iterations = 30;
   int gauss_newton_steps = 3;
   /// Stop when the parameters change by less than this (relative).
   double tolerance = 1e-4;
@@ -78,6 +82,22 @@ struct LocalAlignOptions {
   double huber_scale = 0.002;
   double outlier_min = 0.01;
   double outlier_factor = 5.0;
+  /// E_dist along the projections' face normals plus point_share × the
+  /// point-to-point distance (true, default), or point-to-point alone (the
+  /// thesis). Point-to-point with correspondences fixed per iteration
+  /// slides a part along the scan only by a fraction of the remaining
+  /// offset per iteration: on the Lee Perry-Smith scan, where stage 1
+  /// leaves the ears a tenth of their height behind the scan's, the left
+  /// ear box's weighted RMS went 0.068 → 0.044 scan units in 12 iterations
+  /// and 0.029 only after 100; point-to-plane reaches 0.029 in 30
+  /// (docs/fit.md).
+  bool point_to_plane = true;
+  double point_share = 0.1;
+  /// At most this many scan points per box, evenly thinned (0: all). The
+  /// 12 unknowns need far fewer than a dense scan puts into a box, and an
+  /// iteration costs one projection per point (a 300,000-point scan puts
+  /// tens of thousands into each box).
+  int max_points = 5000;
   /// Fewer scan points than this in a box: the box keeps the identity map.
   int min_points = 30;
   Reporter* reporter = nullptr;
@@ -88,7 +108,7 @@ struct FeatureBoxResult {
   Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  ///< A_b in scan coordinates
   int vertices = 0;
   int points = 0;
-  double rms_before = 0.0;  ///< E_dist's weighted RMS distance, before and after
+  double rms_before = 0.0;  ///< weighted RMS point-to-point distance, before and after
   double rms_after = 0.0;
   int iterations = 0;
   bool skipped = false;  ///< too few points in the box
