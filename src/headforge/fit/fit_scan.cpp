@@ -492,24 +492,35 @@ viz::Image fit_preview(const TriMesh& surface, const PointCloud& scan, const Fit
   for (int i = 0; i < sub.P.rows(); ++i) sub.P.row(i) = scan.P.row(i * stride);
   const MeshIndex index(surface);
   const ClosestPoints cp = index.closest_points(sub.P);
-  std::vector<double> sorted(cp.distance.data(), cp.distance.data() + cp.distance.size());
+  // Points the clipping planes cut away (the bust below the neck) are not
+  // fitted and not measured: grey, and left out of the colour scale.
+  std::vector<char> kept(static_cast<size_t>(sub.P.rows()));
+  std::vector<double> sorted;
+  for (int i = 0; i < sub.P.rows(); ++i) {
+    kept[static_cast<size_t>(i)] = kept_by_planes(r.initial.final_scan_planes, sub.P.row(i).transpose());
+    if (kept[static_cast<size_t>(i)]) sorted.push_back(cp.distance[i]);
+  }
   std::sort(sorted.begin(), sorted.end());
   const double top = std::max(sorted.empty() ? 0.0 : sorted[static_cast<size_t>(0.95 * (sorted.size() - 1))], 1e-12);
   RowMatX3d colors(sub.P.rows(), 3);
   for (int i = 0; i < sub.P.rows(); ++i) {
-    const viz::Rgb c = viz::map_color(cp.distance[i] / top);
+    const viz::Rgb c = kept[static_cast<size_t>(i)] ? viz::map_color(cp.distance[i] / top) : viz::Rgb{200, 200, 200};
     colors.row(i) << c.r / 255.0, c.g / 255.0, c.b / 255.0;
   }
-  viz::Renderer heat(viz::fit_camera(box, -face, up, size, size));
-  heat.draw_points(sub.P, viz::kGray, 1.2, -1, &colors);
+  auto render_heat = [&](const Eigen::Vector3d& forward) {
+    viz::Renderer rr(viz::fit_camera(box, forward, up, size, size));
+    rr.draw_points(sub.P, viz::kGray, 1.2, -1, &colors);
+    return rr.image();
+  };
   const viz::Image row1 = viz::hstack({viz::with_caption(render_surface(-face), "fit, front"),
                                        viz::with_caption(render_surface(-left), "fit, side"),
                                        viz::with_caption(render_points(-face, nullptr), "scan, front"),
                                        viz::with_caption(render_points(-left, nullptr), "scan, side")});
   const viz::Image row2 =
-      viz::hstack({viz::with_caption(heat.image(), "scan points: distance to the fit"),
-                   viz::colorbar(0.0, top, "distance (scan units, 95th percentile at top)", viz::Colormap::Viridis,
-                                 size)});
+      viz::hstack({viz::with_caption(render_heat(-face), "distance to fit, front"),
+                   viz::with_caption(render_heat(-left), "side; grey: clipped"),
+                   viz::colorbar(0.0, top, "distance (scan units, 95th percentile of the fitted points at top)",
+                                 viz::Colormap::Viridis, size)});
   return viz::vstack({row1, row2});
 }
 
