@@ -283,44 +283,49 @@ constexpr double kObservedMm = 1.5;
 
 /// --noisy-landmarks SIGMA (mm; < 0: off).
 double g_noisy_landmarks_mm = -1.0;
-// The ICT neutral skin as the generic model (the peers' template): the rims
-// of its openings (eyes, mouth) and this many rings around them get this
-// stiff membrane (fit::vertices_near_openings; docs/fit.md, "Against the
-// peers"). --set open_rings=N, --set open_membrane=W.
-int g_open_rings = 6;
-double g_open_membrane = 20.0;
-// Exact landmarks (--with-landmarks) are weighted 3 × the default landmark
+// The asset's exact landmarks (--with-landmarks) are weighted 3 × the default landmark
 // weight (ω 30 against 10, which is set for hand-picked ones a few
 // millimetres off); docs/fit.md, "Against the peers". --set exact_weight=W.
 double g_exact_landmark_weight = 3.0;
-// On the ICT template (the peers' comparison) 30 × (ω 300), with this share
-// of the affine ICP (the default 0.5 is for hand-picked landmarks); on the
-// asset's typical-head fits these made head 0 worse (docs/fit.md).
-// --set ict_exact_weight=W, --set ict_icp_share=S.
-double g_ict_exact_weight = 30.0;
-double g_ict_icp_share = 0.8;
-// The ICT template's FitModel::opening_vertices: its openings' rims and this
-// many rings (the outer eye corners lie 7–9 rings from the eye loops, which
-// run inside the sockets; 6 rings or fewer let the eyeball points pull them
-// in). --set behind_rings=N (< 0: none).
-int g_behind_rings = 10;
-// The ICT template has no clipping plane, as the peers had none (the asset's
-// neck plane left the scan's neck unfitted: surface distance 0.81 against
-// 0.25 mm). --set ict_clip=1: the asset's neck plane.
-bool g_ict_clip = false;
-// Global fitting's stopping tolerance for the ICT template: 1e-5 runs to the
-// iteration cap (30), which brings the face median from 0.24 to 0.22 mm.
-// --set ict_tolerance=T.
-double g_ict_tolerance = 1e-5;
-// Local fitting's blend fall-off for the ICT template, as a fraction of the
-// scan's diagonal: 4/30 instead of the thesis's 1/30 (the asset's default)
-// carries the boxes' maps farther over the forehead and cheeks, face median
-// 0.22 -> 0.20 mm on the realistic scan (docs/fit.md). --set ict_falloff=F.
-double g_ict_falloff = 4.0 / 30.0;
-// Global fitting's final membrane weight for the ICT template: 0.1 instead
-// of the asset's 0.02 (0.05-0.4 give the same: face median 0.20 -> 0.19 mm;
-// docs/fit.md). --set ict_membrane=K.
-double g_ict_membrane = 0.1;
+// The peers' comparison: the ICT neutral skin as the generic model (the
+// peers' template) and its settings, each found on the realistic scan
+// (docs/fit.md, "Against the peers"); the asset's fits do not use them.
+struct PeerTemplateSettings {
+  // The rims of its openings (eyes, mouth) and this many rings around them
+  // get this stiff membrane (fit::vertices_near_openings). --set
+  // open_rings=N, --set open_membrane=W.
+  int open_rings = 6;
+  double open_membrane = 20.0;
+  // Exact landmarks 30 × the default weight (ω 300), with this share of the
+  // affine ICP (the default 0.5 is for hand-picked landmarks); on the
+  // asset's typical-head fits these made head 0 worse. --set
+  // ict_exact_weight=W, --set ict_icp_share=S.
+  double exact_weight = 30.0;
+  double icp_share = 0.8;
+  // FitModel::opening_vertices: the openings' rims and this many rings (the
+  // outer eye corners lie 7–9 rings from the eye loops, which run inside
+  // the sockets; 6 rings or fewer let the eyeball points pull them in).
+  // --set behind_rings=N (< 0: none).
+  int behind_rings = 10;
+  // No clipping plane, as the peers had none (the asset's neck plane left
+  // the scan's neck unfitted: surface distance 0.81 against 0.25 mm).
+  // --set ict_clip=1: the asset's neck plane.
+  bool clip = false;
+  // Global fitting's stopping tolerance: 1e-5 runs to the iteration cap
+  // (30), which brings the face median from 0.24 to 0.22 mm. --set
+  // ict_tolerance=T.
+  double tolerance = 1e-5;
+  // Local fitting's blend fall-off as a fraction of the scan's diagonal:
+  // 4/30 instead of the thesis's 1/30 (the asset's default) carries the
+  // boxes' maps farther over the forehead and cheeks, face median 0.22 ->
+  // 0.20 mm. --set ict_falloff=F.
+  double falloff = 4.0 / 30.0;
+  // Global fitting's final membrane weight: 0.1 instead of the asset's 0.02
+  // (0.05-0.4 give the same: face median 0.20 -> 0.19 mm). --set
+  // ict_membrane=K.
+  double membrane = 0.1;
+};
+PeerTemplateSettings g_peer_template;
 /// --set ict_only=1: of the realistic scan's fits, only the ICT template's.
 bool g_ict_only = false;
 /// --set worst=N: print the N face vertices with the largest error (ICT template run).
@@ -788,16 +793,16 @@ int main(int argc, char** argv) {
       else if (key == "anchor_mouth") flo.anchor_groups[4] = v;
       else if (key == "drop_box") g_drop_box = static_cast<int>(v);
       else if (key == "levels") fo.levels = static_cast<int>(v);
-      else if (key == "open_rings") g_open_rings = static_cast<int>(v);
-      else if (key == "open_membrane") g_open_membrane = v;
+      else if (key == "open_rings") g_peer_template.open_rings = static_cast<int>(v);
+      else if (key == "open_membrane") g_peer_template.open_membrane = v;
       else if (key == "exact_weight") g_exact_landmark_weight = v;
-      else if (key == "ict_exact_weight") g_ict_exact_weight = v;
-      else if (key == "ict_icp_share") g_ict_icp_share = v;
-      else if (key == "ict_tolerance") g_ict_tolerance = v;
-      else if (key == "ict_falloff") g_ict_falloff = v;
-      else if (key == "ict_membrane") g_ict_membrane = v;
-      else if (key == "ict_clip") g_ict_clip = v != 0.0;
-      else if (key == "behind_rings") g_behind_rings = static_cast<int>(v);
+      else if (key == "ict_exact_weight") g_peer_template.exact_weight = v;
+      else if (key == "ict_icp_share") g_peer_template.icp_share = v;
+      else if (key == "ict_tolerance") g_peer_template.tolerance = v;
+      else if (key == "ict_falloff") g_peer_template.falloff = v;
+      else if (key == "ict_membrane") g_peer_template.membrane = v;
+      else if (key == "ict_clip") g_peer_template.clip = v != 0.0;
+      else if (key == "behind_rings") g_peer_template.behind_rings = static_cast<int>(v);
       else if (key == "behind_opening") fo.global.behind_opening = v;
       else if (key == "ict_only") g_ict_only = v != 0.0;
       else if (key == "worst") g_worst = static_cast<int>(v);
@@ -1027,7 +1032,7 @@ int main(int argc, char** argv) {
         // return the template's vertices).
         Context ict_ctx;
         ict_ctx.model.control = neutral.skin;
-        if (g_ict_clip) ict_ctx.model.clip_planes = ctx.model.clip_planes;
+        if (g_peer_template.clip) ict_ctx.model.clip_planes = ctx.model.clip_planes;
         ict_ctx.model.boxes = ctx.model.boxes;
         for (auto& b : ict_ctx.model.boxes) b.landmarks.clear();  // asset vertex numbers (the default blend does not use them)
         std::vector<int> face_of(static_cast<size_t>(neutral.skin.num_vertices()), -1), corner(face_of.size(), 0);
@@ -1047,18 +1052,18 @@ int main(int argc, char** argv) {
         ict_ctx.lm_ict = ctx.lm_ict;
         ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
         ict_ctx.region = ctx.region;
-        ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_open_rings);
-        if (g_behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral.skin, g_behind_rings);
+        ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.open_rings);
+        if (g_peer_template.behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.behind_rings);
         fit::FitOptions fi = fo;
         fi.levels = 0;
-        fi.global.stiff_membrane = g_open_membrane;
-        fi.global.tolerance = g_ict_tolerance;
-        fi.affine_icp_landmark_share = g_ict_icp_share;
-        fi.local.falloff = g_ict_falloff;
-        fi.global.membrane = g_ict_membrane;
+        fi.global.stiff_membrane = g_peer_template.open_membrane;
+        fi.global.tolerance = g_peer_template.tolerance;
+        fi.affine_icp_landmark_share = g_peer_template.icp_share;
+        fi.local.falloff = g_peer_template.falloff;
+        fi.global.membrane = g_peer_template.membrane;
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
-                                      true, g_ict_exact_weight);
+                                      true, g_peer_template.exact_weight);
         std::cout << "\n" << mi.stage_table << "\n";
         print_stage_correspondence(mi);
         mine.push_back(mi);
