@@ -18,7 +18,7 @@
 // (../shared/peers/BASELINES.md) reproduced on identity005, in that table's
 // form beside the peers' rows.
 //
-//   scripts/bench_fit_quality.sh, or build/bin/fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants]
+//   scripts/bench_fit_quality.sh, or build/bin/fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants]
 //                           [--no-realistic] [--json FILE] [--neutral] [--preset NAME] ...
 //
 // Needs ../shared/data/ict (or $HEADFORGE_DATA/ict, or --ict); exits 0 with
@@ -701,7 +701,7 @@ void print_stage_correspondence(const Measured& m) {
 int main(int argc, char** argv) {
   std::filesystem::path ict;
   ict = headforge::core::shared_data_dir() / "ict";
-  int heads = 2, points = 300000;
+  int heads = 2, first_head = 0, points = 300000;  // heads first_head .. heads − 1
   bool variants = true, realistic = true;
   std::string json_path;
   bool with_landmarks = false;
@@ -717,6 +717,7 @@ int main(int argc, char** argv) {
     auto next = [&] { return bench::option_value(argc, argv, i); };
     if (a == "--ict") ict = next();
     else if (a == "--heads") heads = std::stoi(next());
+    else if (a == "--first-head") first_head = std::stoi(next());
     else if (a == "--points") points = std::stoi(next());
     else if (a == "--no-variants") variants = false;
     else if (a == "--no-realistic") realistic = false;
@@ -785,6 +786,8 @@ int main(int argc, char** argv) {
       // (docs/fit.md, "Tried against the slide"): their factor, its decay
       // with κ, each detector group's share of it.
       else if (key == "stiff_lm_factor") fo.found_landmark_stiff_factor = v;
+      else if (key == "release") fo.global.tangential_release_steps = static_cast<int>(v);
+      else if (key == "generic_shape") fo.generic_shape_share = v;
       else if (key == "stiff_decay") fo.global.stiff_decay = v;
       else if (key == "anchor_jaw") flo.anchor_groups[0] = v;
       else if (key == "anchor_brows") flo.anchor_groups[1] = v;
@@ -817,7 +820,7 @@ int main(int argc, char** argv) {
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
   }
@@ -908,7 +911,7 @@ int main(int argc, char** argv) {
     }
     nlohmann::json out = {{"runs", nlohmann::json::array()}};
     std::vector<Measured> rows;
-    for (int k = 0; k < heads; ++k) {
+    for (int k = first_head; k < heads; ++k) {
       generic::RandomIctHeadOptions ro;
       ro.seed = 101 + static_cast<unsigned>(k);
       if (neutral_shape) ro.weight_sigma = 0.0;  // same draws, so the same placement

@@ -331,6 +331,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   current.V = (model.control.V * result.initial.transform.topLeftCorner<3, 3>().transpose()).rowwise() +
               result.initial.transform.topRightCorner<3, 1>().transpose();
   const double s1 = seconds_since(t);
+  const RowMatX3d placed = current.V;  // the generic's shape under the stage-1 map
   // Points the table is measured on: those the planes keep.
   RowMatX3d kept;
   std::vector<int> kept_rows;  // scan index of each kept point
@@ -379,6 +380,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   o3.opening_vertices = model.opening_vertices;
   o3.scan_clip_planes = result.initial.final_scan_planes;
   o3.landmarks = landmark_targets;
+  if (options.generic_shape_share > 0.0)
+    o3.reference_shape = options.generic_shape_share * placed + (1.0 - options.generic_shape_share) * current.V;
   if (!o3.reporter) o3.reporter = options.reporter;
   result.global = fit_global(current, scan, o3);
   current.V = result.global.V;

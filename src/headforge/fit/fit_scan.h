@@ -120,6 +120,10 @@ struct FitOptions {
   /// cannot (covered face on random heads 0–7 0.01–0.13 mm better or
   /// within 0.02 mm; docs/fit.md, "Tried against the slide").
   double found_landmark_stiff_factor = 300.0;
+  /// The shape global fitting's smoothness, membrane and binding keep: 0 the
+  /// mesh after local fitting, 1 the generic under the stage-1 map (the boxes'
+  /// motion is then data, not shape), between: the blend.
+  double generic_shape_share = 0.0;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.

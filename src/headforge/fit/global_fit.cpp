@@ -231,7 +231,9 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       near_opening[f] = at[mesh.F(f, 0)] || at[mesh.F(f, 1)] || at[mesh.F(f, 2)];
   }
 
-  const RowMatX3d V0 = mesh.V;
+  // The shape the smoothness, membrane and binding terms keep (the start
+  // positions unless a reference shape is given); constraints hold the start.
+  const RowMatX3d V0 = o.reference_shape.rows() == nv ? o.reference_shape : mesh.V;
   // The mesh → scan term: a k-d tree over the points, the vertices it may
   // match (not constrained, kept by the planes).
   const bool symmetric = o.mesh_to_scan > 0.0;
@@ -318,7 +320,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       }
     for (int v = 0; v < nv; ++v) {
       rhs.row(v) += kEps * result.V.row(v);
-      if (constrained[v] > 0.0) rhs.row(v) += o.constraint * V0.row(v);
+      if (constrained[v] > 0.0) rhs.row(v) += o.constraint * mesh.V.row(v);
     }
     // Point targets: (1 − β) p + β p̂ (p̂ the point moved onto the normal
     // line of its projection).
@@ -331,15 +333,23 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       const Eigen::RowVector3d d = P.row(p) - q;
       T.row(p) = q + (1.0 - beta) * d + beta * n.dot(d) * n;
     }
+    // The points' share of the right-hand side for targets T.
+    auto point_rhs = [&](const RowMatX3d& targets) {
+      RowMatX3d out = RowMatX3d::Zero(nv, 3);
+      for (int p = 0; p < np; ++p) {
+        if (w[p] <= 0.0) continue;
+        const int f = cp.face[p];
+        const double ws = s * w[p];
+        for (int i = 0; i < 3; ++i) out.row(mesh.F(f, i)) += ws * cp.bary(p, i) * targets.row(p);
+      }
+      return out;
+    };
     for (int p = 0; p < np; ++p) {
       if (w[p] <= 0.0) continue;
       const int f = cp.face[p];
       const double ws = s * w[p];
-      for (int i = 0; i < 3; ++i) {
-        const double bi = cp.bary(p, i);
-        rhs.row(mesh.F(f, i)) += ws * bi * T.row(p);
-        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += ws * bi * cp.bary(p, j);
-      }
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += ws * cp.bary(p, i) * cp.bary(p, j);
     }
     // Mesh → scan: each vertex towards the mean of its nearest usable points.
     RowMatX3d vt;
@@ -404,6 +414,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       }
     }
     RowMatX3d X(nv, 3);
+    Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
     if (o.solver == LinearSolver::Cholesky) {
       if (!analysed) {
         ldlt.analyzePattern(A);
@@ -411,14 +422,33 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       }
       ldlt.factorize(A);
       if (ldlt.info() != Eigen::Success) throw ProcessingError("the global fitting system could not be factorised");
-      for (int c = 0; c < 3; ++c) X.col(c) = ldlt.solve(Eigen::VectorXd(rhs.col(c)));
     } else {
-      Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
       cg.setTolerance(o.cg_tolerance);
       cg.setMaxIterations(o.cg_max_iterations);
       cg.compute(A);
+    }
+    auto solve = [&](const RowMatX3d& b, const RowMatX3d& guess) {
       for (int c = 0; c < 3; ++c)
-        X.col(c) = cg.solveWithGuess(Eigen::VectorXd(rhs.col(c)), Eigen::VectorXd(result.V.col(c)));
+        X.col(c) = o.solver == LinearSolver::Cholesky
+                       ? Eigen::VectorXd(ldlt.solve(Eigen::VectorXd(b.col(c))))
+                       : Eigen::VectorXd(cg.solveWithGuess(Eigen::VectorXd(b.col(c)), Eigen::VectorXd(guess.col(c))));
+    };
+    solve(rhs + point_rhs(T), result.V);
+    // Tangential release: each point's target moves to its foot at the
+    // solution (same triangle and barycentrics) plus its normal offset, so
+    // the data holds the surface along the normals only (the fixed point is
+    // the point-to-plane minimiser); the factorisation is reused.
+    for (int r = 0; r < o.tangential_release_steps; ++r) {
+      for (int p = 0; p < np; ++p) {
+        if (w[p] <= 0.0) continue;
+        const int f = cp.face[p];
+        const Eigen::RowVector3d q = cp.bary(p, 0) * X.row(mesh.F(f, 0)) + cp.bary(p, 1) * X.row(mesh.F(f, 1)) +
+                                     cp.bary(p, 2) * X.row(mesh.F(f, 2));
+        const Eigen::RowVector3d n = FN.row(f);
+        T.row(p) = q + n.dot(P.row(p) - q) * n;
+      }
+      const RowMatX3d guess = X;
+      solve(rhs + point_rhs(T), guess);
     }
     if (!X.allFinite()) throw ProcessingError("the global fitting solve produced non-finite positions");
     result.V = X;
@@ -447,7 +477,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       it.e_binding += (X.row(e[0]) - X.row(e[1]) - (edge_vector ? RowMatX3d(V0.row(e[0]) - V0.row(e[1]))
                                                                : RowMatX3d::Zero(1, 3)))
                           .squaredNorm();
-    for (int v : o.constrained_vertices) it.e_constraint += (X.row(v) - V0.row(v)).squaredNorm();
+    for (int v : o.constrained_vertices) it.e_constraint += (X.row(v) - mesh.V.row(v)).squaredNorm();
     double e_stiff = 0.0;
     for (const auto& e : stiff_edges) e_stiff += (X.row(e[0]) - X.row(e[1]) - V0.row(e[0]) + V0.row(e[1])).squaredNorm();
     it.energy = it.e_dist + lambda * it.e_smooth + kappa * it.e_membrane + o.stiff_membrane * e_stiff + o.binding * it.e_binding + o.constraint * it.e_constraint +

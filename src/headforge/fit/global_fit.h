@@ -208,6 +208,15 @@ struct GlobalFitOptions {
   /// Conjugate gradient: relative residual and iteration cap.
   double cg_tolerance = 1e-6;
   int cg_max_iterations = 200;
+  /// Tangential release: after each solve, this many re-solves (the same
+  /// factorisation) with every point's target moved to its foot on the
+  /// solution plus its normal offset. 0: the points hold their feet
+  /// tangentially (each solve lets the surface slide only as far as the
+  /// other terms pull it against the data); many: point-to-plane.
+  int tangential_release_steps = 0;
+  /// The shape the smoothness, membrane and binding terms keep (#V×3, scan
+  /// units; empty: the start positions).
+  RowMatX3d reference_shape;
   Reporter* reporter = nullptr;
 };
 
