@@ -123,16 +123,17 @@ TEST(GlobalFit, StiffMembraneMovesTheMeshAsAWhole) {
   EXPECT_THROW(fit::fit_global(m, scan, bad), InvalidInput);
 }
 
-// The stiff start's landmark factor. An open tube (radius 1, length 2)
-// fitted to points on a longer tube of the same radius: a slide along the
-// axis is invisible to the data, as the neck's vertical is on a head.
-// Landmarks on it ask for a slide of 0.1. Weak landmarks (ω 0.2, the
-// detector's 10 × 0.02) move the tube only a little; weighted 100 × more
-// during the stiff start they move it as a whole (the membrane keeps its
-// shape), and the soft phase keeps the slide.
-TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
-  constexpr int kSegments = 24, kRings = 21;
+// A unit-radius open tube along z over [-1, 1] and points on a tube twice as
+// long: the slide along the axis is invisible to the data.
+struct TubeCase {
   TriMesh m;
+  PointCloud scan;
+};
+TubeCase tube_on_longer_tube() {
+  TubeCase c;
+  TriMesh& m = c.m;
+  PointCloud& scan = c.scan;
+  constexpr int kSegments = 24, kRings = 21;
   m.V.resize(kSegments * kRings, 3);
   for (int r = 0; r < kRings; ++r)
     for (int k = 0; k < kSegments; ++k) {
@@ -147,7 +148,6 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
       m.F.row(f) << a, b, b + kSegments;
       m.F.row(f + 1) << a, b + kSegments, a + kSegments;
     }
-  PointCloud scan;
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   scan.P.resize(20000, 3);
@@ -155,6 +155,20 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
     const double a = 2.0 * M_PI * U(rng);
     scan.P.row(i) << std::cos(a), std::sin(a), -2.0 + 4.0 * U(rng);
   }
+  return c;
+}
+
+// The stiff start's landmark factor. An open tube (radius 1, length 2)
+// fitted to points on a longer tube of the same radius: a slide along the
+// axis is invisible to the data, as the neck's vertical is on a head.
+// Landmarks on it ask for a slide of 0.1. Weak landmarks (ω 0.2, the
+// detector's 10 × 0.02) move the tube only a little; weighted 100 × more
+// during the stiff start they move it as a whole (the membrane keeps its
+// shape), and the soft phase keeps the slide.
+TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
+  const TubeCase tube = tube_on_longer_tube();
+  const TriMesh& m = tube.m;
+  const PointCloud& scan = tube.scan;
   const Eigen::Vector3d slide(0.0, 0.0, 0.1);
   fit::GlobalFitOptions o;
   o.landmark_weight = 0.2;
@@ -187,6 +201,37 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
   fit::GlobalFitOptions bad = o;
   bad.stiff_landmark_factor = -1.0;
   EXPECT_THROW(fit::fit_global(m, scan, bad), InvalidInput);
+}
+
+// Tangential release: the points hold the surface along their normals only,
+// so the weak landmarks alone (no stiff-start factor) slide the tube along
+// its axis, which the data cannot see.
+TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
+  const TubeCase tube = tube_on_longer_tube();
+  const Eigen::Vector3d slide(0.0, 0.0, 0.1);
+  fit::GlobalFitOptions o;
+  o.landmark_weight = 0.2;
+  for (int f = 0; f < tube.m.num_faces(); f += tube.m.num_faces() / 8) {
+    fit::SurfaceTarget l;
+    l.face = f;
+    l.bary = Eigen::Vector3d::UnitX();
+    l.target = tube.m.V.row(tube.m.F(f, 0)).transpose() + slide;
+    o.landmarks.push_back(l);
+  }
+  auto moved = [&](const RowMatX3d& V) { return (V.col(2) - tube.m.V.col(2)).mean(); };
+  const fit::GlobalFitResult held = fit::fit_global(tube.m, tube.scan, o);
+  fit::GlobalFitOptions released = o;
+  released.tangential_release_steps = 20;
+  const fit::GlobalFitResult r = fit::fit_global(tube.m, tube.scan, released);
+  std::cout << "slide of the tube (of 0.1): held " << moved(held.V) << ", released " << moved(r.V) << "\n";
+  const Eigen::VectorXd radius = r.V.leftCols(2).rowwise().norm();
+  EXPECT_LT((radius.array() - 1.0).abs().maxCoeff(), 0.01);
+  // Measured 0.070 released against 0.0067 held (20 steps per iteration;
+  // the rest of the 0.1 is the soft membrane between the landmarks and the
+  // tube's ends). Half the slide and five times the held one leave room for
+  // the sampling while failing if the release does nothing.
+  EXPECT_GT(moved(r.V), 0.5 * slide.z());
+  EXPECT_GT(moved(r.V), 5.0 * moved(held.V));
 }
 
 TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {
