@@ -773,6 +773,7 @@ int main(int argc, char** argv) {
       else if (key == "local_iterations") fo.local.max_iterations = static_cast<int>(v);
       else if (key == "local_point_to_plane") fo.local.point_to_plane = v != 0.0;
       else if (key == "local_max_points") fo.local.max_points = static_cast<int>(v);
+      else if (key == "blend_search") fo.local.search_blend = v != 0.0;
       else if (key == "stiff_membrane") fo.global.stiff_membrane = v;
       else if (key == "lm_uncertainty") flo.uncertainty_reference_mm = v;
       else if (key == "point_to_plane") fo.global.point_to_plane = v;

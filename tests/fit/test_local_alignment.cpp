@@ -6,6 +6,7 @@
 
 #include "fit/fit_fixtures.h"
 #include "headforge/core/errors.h"
+#include "headforge/core/mesh_index.h"
 #include "headforge/fit/global_fit.h"
 #include "headforge/fit/local_alignment.h"
 #include "subdiv/fixtures.h"
@@ -50,6 +51,9 @@ TEST(LocalAlignment, RecoversTheMotionOfAMovedFeature) {
   const CapCase c = cap_case(shift);
   fit::LocalAlignOptions o;
   o.boxes = {c.box};
+  // The blend itself, with the thesis's fall-off (the search would drop the
+  // blend here: the scan moved only the cap; see the next test).
+  o.search_blend = false;
   const fit::LocalAlignResult r = fit::align_features(c.generic.V, c.generic, c.scan, o);
   ASSERT_EQ(r.boxes.size(), 1u);
   const auto& b = r.boxes[0];
@@ -73,6 +77,63 @@ TEST(LocalAlignment, RecoversTheMotionOfAMovedFeature) {
   const fit::LocalAlignResult rl = fit::align_features(c.generic.V, c.generic, c.scan, t);
   std::cout << "landmark blend seam " << rl.seam << "\n";
   EXPECT_GT(rl.seam, r.seam);
+}
+
+// Mean distance of the scan's points to the mesh with positions V: the
+// measure of fit_scan's stage table.
+double mean_distance(const TriMesh& mesh, const RowMatX3d& V, const PointCloud& scan) {
+  TriMesh m = mesh;
+  m.V = V;
+  m.N.resize(0, 3);
+  return MeshIndex(m).closest_points(scan.P).distance.mean();
+}
+
+// A blend that hurts: the scan moves only the cap, but a fall-off as long
+// as the sphere's bounding-box diagonal (c = 1 × diagonal ≈ 3.6, thirty
+// times the default) carries the cap's upward motion over the whole
+// sphere, where the scan did not move: the lower half is pushed into
+// itself. With every box's full motion and fall-off the stage ends above
+// stage 1 (the mannequin's nose box, exaggerated); the blend search must
+// keep it at or below.
+TEST(LocalAlignment, TheStageIsNeverAboveStageOne) {
+  const CapCase c = cap_case(Eigen::Vector3d(0.0, 0.0, 0.08));
+  fit::LocalAlignOptions o;
+  o.boxes = {c.box};
+  o.falloff = 1.0;
+  const double before = mean_distance(c.generic, c.generic.V, c.scan);
+  fit::LocalAlignOptions full = o;
+  full.search_blend = false;
+  const fit::LocalAlignResult rf = fit::align_features(c.generic.V, c.generic, c.scan, full);
+  const double worse = mean_distance(c.generic, rf.V, c.scan);
+  const fit::LocalAlignResult r = fit::align_features(c.generic.V, c.generic, c.scan, o);
+  const double after = mean_distance(c.generic, r.V, c.scan);
+  std::cout << "mean distance: stage 1 " << before << ", full blend " << worse << ", searched " << after
+            << " (fall-off factor " << r.boxes[0].falloff_factor << ", motion factor " << r.boxes[0].motion_factor
+            << ", " << r.search_evaluations << " blends measured)\n";
+  // The case is one where the full blend hurts: by more than 5% (it
+  // measured +88% when written, 0.0225 against 0.0120).
+  ASSERT_GT(worse, 1.05 * before);
+  // The search measures the same points by the same closest-point query, and
+  // motion factor 0 reproduces stage 1 exactly: only rounding separates
+  // them (relative 1e-12, far below any change of a vertex).
+  EXPECT_LE(after, before * (1.0 + 1e-12));
+  EXPECT_NEAR(r.distance_before, before, 1e-12 * before);
+  EXPECT_NEAR(r.distance_after, after, 1e-12 * before);
+  EXPECT_NEAR(r.distance_full, worse, 1e-12 * before);
+  // Only the blend's reach is cut: the cap keeps its own fit (motion
+  // factor 1), its fall-off is shortened, and the stage still gains on
+  // stage 1 (strictly below it).
+  EXPECT_DOUBLE_EQ(r.boxes[0].motion_factor, 1.0);
+  EXPECT_LT(r.boxes[0].falloff_factor, 1.0);
+  EXPECT_LT(after, before);
+  // With the default fall-off the thesis's blend already gains on stage 1
+  // and is kept exactly: same positions as without the search.
+  o.falloff = full.falloff = 1.0 / 30.0;
+  const fit::LocalAlignResult kept = fit::align_features(c.generic.V, c.generic, c.scan, o);
+  const fit::LocalAlignResult thesis = fit::align_features(c.generic.V, c.generic, c.scan, full);
+  ASSERT_LT(kept.distance_full, kept.distance_before);
+  EXPECT_DOUBLE_EQ(kept.boxes[0].falloff_factor, 1.0);
+  EXPECT_EQ((kept.V - thesis.V).cwiseAbs().maxCoeff(), 0.0);
 }
 
 TEST(LocalAlignment, TooFewPointsKeepsTheIdentity) {

@@ -360,6 +360,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     LocalAlignOptions o2 = options.local;
     o2.boxes = model.boxes;
     o2.generic_to_scan = result.initial.transform;
+    o2.measured_points = metric;
     if (!o2.reporter) o2.reporter = options.reporter;
     result.local = align_features(model.control.V, current, scan, o2);
     current.V = result.local.V;

@@ -263,31 +263,93 @@ LocalAlignResult align_features(const RowMatX3d& generic_V, const TriMesh& mesh,
         break;
       }
   const double cdist = o.falloff * diag;
-  RowMatX3d D = RowMatX3d::Zero(nv, 3);
-  for (int v = 0; v < nv; ++v) {
-    const Eigen::Vector3d x = mesh.V.row(v).transpose();
-    if (box_of[v] >= 0) {
-      D.row(v) = (apply(maps[box_of[v]], x) - x).transpose();
-      continue;
-    }
-    Eigen::Vector3d d = Eigen::Vector3d::Zero();
-    for (size_t b = 0; b < o.boxes.size(); ++b) {
-      if (result.boxes[b].skipped) continue;
-      if (o.blend == BlendMode::BoxBoundary) {
-        const Eigen::Vector3d g = generic_V.row(v).transpose();
-        const Eigen::Vector3d gc = o.boxes[b].clamp(g);
-        const Eigen::Vector3d y = apply(T, gc);
-        const double delta = (apply(T, g) - y).norm();
-        d += std::exp(-delta / cdist) * (apply(maps[b], y) - y);
-      } else {
-        for (int l : o.boxes[b].landmarks) {
-          const Eigen::Vector3d lp = mesh.V.row(l).transpose();
-          d += std::exp(-(x - lp).norm() / cdist) * (apply(maps[b], lp) - lp);
+  const int nb = static_cast<int>(o.boxes.size());
+  // Displacement of every vertex with box b's motion scaled by motion[b]
+  // and its fall-off length by falloff[b].
+  auto blend = [&](const std::vector<double>& motion, const std::vector<double>& falloff) {
+    RowMatX3d D = RowMatX3d::Zero(nv, 3);
+    for (int v = 0; v < nv; ++v) {
+      const Eigen::Vector3d x = mesh.V.row(v).transpose();
+      if (box_of[v] >= 0) {
+        D.row(v) = motion[box_of[v]] * (apply(maps[box_of[v]], x) - x).transpose();
+        continue;
+      }
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      for (int b = 0; b < nb; ++b) {
+        if (result.boxes[b].skipped || motion[b] == 0.0) continue;
+        const double cb = falloff[b] * cdist;
+        auto fall = [&](double delta) { return cb > 0.0 ? std::exp(-delta / cb) : (delta > 0.0 ? 0.0 : 1.0); };
+        if (o.blend == BlendMode::BoxBoundary) {
+          const Eigen::Vector3d g = generic_V.row(v).transpose();
+          const Eigen::Vector3d gc = o.boxes[b].clamp(g);
+          const Eigen::Vector3d y = apply(T, gc);
+          const double delta = (apply(T, g) - y).norm();
+          d += motion[b] * fall(delta) * (apply(maps[b], y) - y);
+        } else {
+          for (int l : o.boxes[b].landmarks) {
+            const Eigen::Vector3d lp = mesh.V.row(l).transpose();
+            d += motion[b] * fall((x - lp).norm()) * (apply(maps[b], lp) - lp);
+          }
         }
       }
+      D.row(v) = d.transpose();
     }
-    D.row(v) = d.transpose();
+    return D;
+  };
+  std::vector<double> motion(nb, 1.0), falloff(nb, 1.0);
+  if (o.search_blend && nb > 0) {
+    // The stage's measure: the mean distance of the measured points to the
+    // blended mesh.
+    const RowMatX3d& S = o.measured_points.rows() > 0 ? o.measured_points : scan_P;
+    MeshIndex::Options mio;
+    mio.dynamic = true;
+    MeshIndex index(mesh.V, mesh.F, mio);
+    auto measure = [&](const std::vector<double>& m, const std::vector<double>& fo) {
+      ++result.search_evaluations;
+      index.update_positions(mesh.V + blend(m, fo));
+      return index.closest_points(S).distance.mean();
+    };
+    result.distance_before = measure(std::vector<double>(nb, 0.0), falloff);
+    double best = result.distance_full = measure(motion, falloff);
+    // While the stage is above stage 1: the box whose next step on the grid
+    // `factors` (of its fall-off, or later its motion) lowers the distance
+    // most takes that step; stop when no step lowers it.
+    auto shorten = [&](std::vector<double>& param, const std::vector<double>& factors) {
+      std::vector<size_t> step(nb, 0);  // index into factors of each box's next value
+      for (int b = 0; b < nb; ++b)
+        while (step[b] < factors.size() && factors[step[b]] >= param[b]) ++step[b];
+      while (best > result.distance_before) {
+        int pick = -1;
+        double pick_value = best;
+        for (int b = 0; b < nb; ++b) {
+          if (result.boxes[b].skipped || step[b] >= factors.size()) continue;
+          const double kept = param[b];
+          param[b] = factors[step[b]];
+          const double v = measure(motion, falloff);
+          param[b] = kept;
+          if (v < pick_value) {
+            pick = b;
+            pick_value = v;
+          }
+        }
+        if (pick < 0) break;
+        param[pick] = factors[step[pick]++];
+        best = pick_value;
+      }
+    };
+    shorten(falloff, o.falloff_factors);
+    shorten(motion, o.motion_factors);
+    if (best > result.distance_before) {  // no step helped: stage 1
+      std::fill(motion.begin(), motion.end(), 0.0);
+      best = result.distance_before;
+    }
+    result.distance_after = best;
+    for (int b = 0; b < nb; ++b) {
+      result.boxes[b].falloff_factor = falloff[b];
+      result.boxes[b].motion_factor = motion[b];
+    }
   }
+  const RowMatX3d D = blend(motion, falloff);
   result.V = mesh.V + D;
   // ---- seam measure ----
   const Topology topo = build_topology(mesh);
@@ -297,7 +359,8 @@ LocalAlignResult align_features(const RowMatX3d& generic_V, const TriMesh& mesh,
     if (box_of[i] < 0) std::swap(i, j);
     const Eigen::Matrix3d Mb = maps[box_of[i]].topLeftCorner<3, 3>();
     const Eigen::Vector3d dx = (mesh.V.row(j) - mesh.V.row(i)).transpose();
-    const Eigen::Vector3d jump = (D.row(j) - D.row(i)).transpose() - (Mb - Eigen::Matrix3d::Identity()) * dx;
+    const Eigen::Vector3d jump =
+        (D.row(j) - D.row(i)).transpose() - motion[box_of[i]] * (Mb - Eigen::Matrix3d::Identity()) * dx;
     result.seam = std::max(result.seam, jump.norm());
   }
   result.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

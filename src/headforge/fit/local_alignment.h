@@ -37,6 +37,27 @@
 //     LocalAlignResult::seam reports.
 // c = falloff × the scan's bounding-box diagonal (thesis: 1/30).
 //
+// Blend search (`search_blend`, default on): the stage is never above
+// stage 1. Each box's fit minimises its own robust energy over its own
+// points; its blend outside the box is an extrapolation that no data were
+// fitted to, and on the mannequin scan the nose box's blend into the cheeks
+// and eyes lifted the stage's mean distance above stage 1's (docs/fit.md).
+// The displacement is taken from the family
+//   D(v; t, s) = Σ_b t_b · D_b(v; s_b c),
+// D_b box b's displacement with fall-off length s_b c (inside the box its
+// map), measured by the mean distance of `measured_points` (the points of
+// fit_scan's stage table) to the blended mesh. The thesis's blend (every
+// t_b = s_b = 1) is kept when it is no worse than stage 1. Otherwise, while
+// the stage is above stage 1, the box whose next step down the grid
+// `falloff_factors` lowers the distance most takes that step (the box's own
+// fit stays inside the box; only its reach shrinks); if the fall-offs run
+// out, the motions t_b step down `motion_factors` the same way, and should
+// no step help, every t_b is 0 (stage 1 itself). The thesis's blend is thus
+// changed only as far as the stage's bar requires: choosing the fall-offs
+// that minimise the distance instead (tried) takes most blends away
+// (s_b = 0) and leaves the seams to global fitting, which then ends worse
+// on the simulated ICT heads (docs/fit.md).
+//
 // Throws InvalidInput for mismatched vertex counts, empty boxes or
 // non-orthonormal box axes, landmark indices out of range, a singular stage-1 transform.
 #include <Eigen/Core>
@@ -100,18 +121,36 @@ struct LocalAlignOptions {
   int max_points = 5000;
   /// Fewer scan points than this in a box: the box keeps the identity map.
   int min_points = 30;
+  /// Shorten blends (and, if need be, motions) until the stage is no worse
+  /// than stage 1 (see "Blend search" above); false: the thesis's blend
+  /// whatever it does to the stage.
+  bool search_blend = true;
+  /// The fall-off factors s_b a box steps through, in decreasing order
+  /// (c_b = s_b c; 0: no blend, the vertices outside the boxes stay).
+  std::vector<double> falloff_factors = {0.5, 0.25, 0.125, 0.0};
+  /// The motion factors t_b a box steps through, in decreasing order, when
+  /// the fall-offs alone leave the stage above stage 1 (0: the box's part
+  /// stays where stage 1 put it).
+  std::vector<double> motion_factors = {0.75, 0.5, 0.25, 0.0};
+  /// The points the stage is judged on (scan units; fit_scan passes the
+  /// stage table's points). Empty: the scan's finite points.
+  RowMatX3d measured_points;
   Reporter* reporter = nullptr;
 };
 
 struct FeatureBoxResult {
   std::string name;
-  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  ///< A_b in scan coordinates
+  /// A_b in scan coordinates (the part moves by I + t_b (A_b − I), t_b =
+  /// motion_factor).
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();
   int vertices = 0;
   int points = 0;
   double rms_before = 0.0;  ///< weighted RMS point-to-point distance, before and after
   double rms_after = 0.0;
   int iterations = 0;
   bool skipped = false;  ///< too few points in the box
+  double falloff_factor = 1.0;  ///< s_b chosen by the blend search
+  double motion_factor = 1.0;   ///< t_b chosen by the blend search
 };
 
 struct LocalAlignResult {
@@ -124,6 +163,13 @@ struct LocalAlignResult {
   /// gives about one edge length times the fall-off gradient (small); the
   /// thesis's landmark blend about the box's whole displacement.
   double seam = 0.0;
+  /// Mean distance of the measured points to the mesh (scan units): at
+  /// stage 1, with the thesis's blend, and with the blend chosen
+  /// (≤ distance_before); 0 without the blend search.
+  double distance_before = 0.0;
+  double distance_full = 0.0;
+  double distance_after = 0.0;
+  int search_evaluations = 0;  ///< blends measured by the search
   double seconds = 0.0;
 };
 
