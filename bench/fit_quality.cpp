@@ -769,6 +769,7 @@ int main(int argc, char** argv) {
       else if (key == "membrane_initial") fo.global.membrane_initial = v;
       else if (key == "max_iterations") fo.global.max_iterations = static_cast<int>(v);
       else if (key == "tolerance") fo.global.tolerance = v;
+      else if (key == "min_iterations") fo.global.min_iterations = static_cast<int>(v);
       else if (key == "max_points") fo.global.max_points = static_cast<int>(v);
       else if (key == "falloff") fo.local.falloff = v;
       else if (key == "local_iterations") fo.local.max_iterations = static_cast<int>(v);
@@ -787,6 +788,7 @@ int main(int argc, char** argv) {
       // (docs/fit.md, "Tried against the slide"): their factor, its decay
       // with κ, each detector group's share of it.
       else if (key == "stiff_lm_factor") fo.found_landmark_stiff_factor = v;
+      else if (key == "hold") fo.global.tangential_hold = v;
       else if (key == "release") fo.global.tangential_release_steps = static_cast<int>(v);
       else if (key == "generic_shape") fo.generic_shape_share = v;
       else if (key == "stiff_decay") fo.global.stiff_decay = v;

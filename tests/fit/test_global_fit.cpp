@@ -172,6 +172,7 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
   const Eigen::Vector3d slide(0.0, 0.0, 0.1);
   fit::GlobalFitOptions o;
   o.landmark_weight = 0.2;
+  o.tangential_release_steps = 0;  // the points hold their feet
   for (int f = 0; f < m.num_faces(); f += m.num_faces() / 8) {
     fit::SurfaceTarget l;
     l.face = f;
@@ -211,6 +212,7 @@ TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
   const Eigen::Vector3d slide(0.0, 0.0, 0.1);
   fit::GlobalFitOptions o;
   o.landmark_weight = 0.2;
+  o.tangential_release_steps = 0;  // the points hold their feet
   for (int f = 0; f < tube.m.num_faces(); f += tube.m.num_faces() / 8) {
     fit::SurfaceTarget l;
     l.face = f;
@@ -221,7 +223,7 @@ TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
   auto moved = [&](const RowMatX3d& V) { return (V.col(2) - tube.m.V.col(2)).mean(); };
   const fit::GlobalFitResult held = fit::fit_global(tube.m, tube.scan, o);
   fit::GlobalFitOptions released = o;
-  released.tangential_release_steps = 20;
+  released.tangential_release_steps = fit::GlobalFitOptions{}.tangential_release_steps;
   const fit::GlobalFitResult r = fit::fit_global(tube.m, tube.scan, released);
   std::cout << "slide of the tube (of 0.1): held " << moved(held.V) << ", released " << moved(r.V) << "\n";
   const Eigen::VectorXd radius = r.V.leftCols(2).rowwise().norm();

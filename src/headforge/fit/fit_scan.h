@@ -122,8 +122,10 @@ struct FitOptions {
   double found_landmark_stiff_factor = 300.0;
   /// The shape global fitting's smoothness, membrane and binding keep: 0 the
   /// mesh after local fitting, 1 the generic under the stage-1 map (the boxes'
-  /// motion is then data, not shape), between: the blend.
-  double generic_shape_share = 0.0;
+  /// motion is then data, not shape), between: the blend. 0.5 measured
+  /// (docs/fit.md, "The tangential release"): covered face over random ICT
+  /// heads 0–7 1.766 → 1.725 mm without the release (0.3: 1.730, 0.7: 1.785).
+  double generic_shape_share = 0.5;
   /// Affine ICP after the silhouettes (part of stage 1): iterations (0: off)
   /// and the share α of the point-to-point residual next to the
   /// point-to-plane one.

@@ -438,6 +438,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     // solution (same triangle and barycentrics) plus its normal offset, so
     // the data holds the surface along the normals only (the fixed point is
     // the point-to-plane minimiser); the factorisation is reused.
+    const RowMatX3d T_held = o.tangential_release_steps > 0 && o.tangential_hold > 0.0 ? T : RowMatX3d();
     for (int r = 0; r < o.tangential_release_steps; ++r) {
       for (int p = 0; p < np; ++p) {
         if (w[p] <= 0.0) continue;
@@ -446,6 +447,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
                                      cp.bary(p, 2) * X.row(mesh.F(f, 2));
         const Eigen::RowVector3d n = FN.row(f);
         T.row(p) = q + n.dot(P.row(p) - q) * n;
+        if (T_held.rows() > 0) T.row(p) = o.tangential_hold * T_held.row(p) + (1.0 - o.tangential_hold) * T.row(p);
       }
       const RowMatX3d guess = X;
       solve(rhs + point_rhs(T), guess);

@@ -22,7 +22,7 @@
 //                  upper and lower lip vertices): each keeps its start vector
 //                  (BindingTerm::EdgeVector); the thesis's |v_i − v_j|²
 //                  (BindingTerm::Length) pulls the ends together;
-//   E_constraint = Σ_{v ∈ C} |v − v̂|², v̂ the start position;
+//   E_constraint = Σ_{v ∈ C} |v − v₀|², v₀ the start position;
 //   E_membrane   = κ Σ_{edges (i,j)} |(v_i − v_j) − (v̂_i − v̂_j)|² (off by
 //                  default): the edges' change, with its own stiff-to-soft
 //                  schedule (GlobalFitOptions::membrane).
@@ -33,6 +33,19 @@
 // sparse Cholesky factorisation (Eigen's SimplicialLDLT) or by conjugate
 // gradients warm-started at the current positions. Iterations stop when
 // the relative change of E falls below `tolerance`.
+//
+// A fixed projection holds its point's foot tangentially during the solve:
+// the surface can slide along the scan only as far as the other terms pull
+// it against every point's hold, a little per iteration, so the tangential
+// placement the earlier stages gave it stays. The tangential release
+// (`tangential_release_steps`) re-solves with each point's target moved to
+// its foot on the new solution plus the point's offset along the face
+// normal: the points then hold the surface along the normals only (the
+// fixed point of the re-solves minimises the point-to-plane distance), and
+// the landmarks and the smoothness decide where it lies along the scan.
+// The re-solves reuse the iteration's factorisation.
+//
+// v̂ is the reference shape: the start positions, or `reference_shape`.
 //
 // Two terms go beyond the thesis (docs/fit.md has the measurements):
 //
@@ -197,9 +210,14 @@ struct GlobalFitOptions {
   /// stiff start the correspondence keeps improving after the distance has
   /// settled: on typical scans of random ICT heads 5e-3 stopped after 17–19
   /// iterations, 1e-3 runs to the cap of 30 and gains 0.06–0.13 mm of
-  /// covered-face error (docs/fit.md), about 0.1 s per iteration.
+  /// covered-face error (docs/fit.md), about 0.1 s per iteration. With the
+  /// tangential release the energy settles within two iterations of the
+  /// weights reaching their final values while the surface still moves: on
+  /// the CGAL mannequin the fit stopped after 10 iterations at 0.3009 mean
+  /// distance, after at least 20 at 0.2794 (30: 0.2784); on random ICT
+  /// heads the extra iterations change the covered face by ≤ 0.02 mm.
   int max_iterations = 30;
-  int min_iterations = 3;
+  int min_iterations = 20;
   double tolerance = 1e-3;
   /// At most this many points are fitted (an even subsample); the reported
   /// distances use the same points.
@@ -212,8 +230,15 @@ struct GlobalFitOptions {
   /// factorisation) with every point's target moved to its foot on the
   /// solution plus its normal offset. 0: the points hold their feet
   /// tangentially (each solve lets the surface slide only as far as the
-  /// other terms pull it against the data); many: point-to-plane.
-  int tangential_release_steps = 0;
+  /// other terms pull it against the data); many: point-to-plane. 20
+  /// measured (docs/fit.md, "The tangential release"): covered face over
+  /// random ICT heads 0–7 1.725 → 1.514 mm, 50 steps 1.496 but the
+  /// realistic scan 0.73 → 0.77.
+  int tangential_release_steps = 20;
+  /// The share of the held target kept in the released one (the fixed point
+  /// then has a tangential spring of about this weight against the normal
+  /// one's 1).
+  double tangential_hold = 0.0;
   /// The shape the smoothness, membrane and binding terms keep (#V×3, scan
   /// units; empty: the start positions).
   RowMatX3d reference_shape;
