@@ -119,6 +119,10 @@ struct Measured {
   /// mean error and count at the finest level.
   double face_observed = 0, face_unobserved = 0;
   int face_observed_count = 0, face_unobserved_count = 0;
+  /// The covered face split at the neck: above (the face proper) and the
+  /// neck's front (Context::neck_front).
+  double face_above_neck = 0, face_neck = 0;
+  int face_above_neck_count = 0, face_neck_count = 0;
   double surface_mean_mm = 0, surface_max_mm = 0, surface_mean_pct = 0, surface_max_pct = 0;
   double scan_diagonal = 0;
   std::string stage_table;
@@ -142,6 +146,8 @@ struct Context {
   /// the nearest annotated landmark on the ICT neutral when it is within
   /// kRegionMm, else forehead (face vertices above the brows) or rest.
   std::vector<int> region;
+  /// ICT face vertices on the front of the neck (kNeckMm below the chin).
+  std::vector<char> neck_front;
   /// Annotation region of every control face (--dump): the first of
   /// kDumpRegions holding all three corners, else "other".
   std::vector<std::string> face_region;
@@ -280,6 +286,7 @@ void dump_far_points(const Context& ctx, const std::string& name, const PointClo
 constexpr double kCoveredMm = 2.0;
 /// A true face vertex counts as observed when a scan point lies this close.
 constexpr double kObservedMm = 1.5;
+constexpr double kNeckMm = 10.0;
 
 /// --noisy-landmarks SIGMA (mm; < 0: off).
 double g_noisy_landmarks_mm = -1.0;
@@ -604,6 +611,13 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
       if (!ctx.covered[i]) continue;
       const Eigen::Vector3d t = truth.skin.V.row(static_cast<int>(i)).transpose();
       const double e = (on_truth(ict[i].position) - t).norm();
+      if (ctx.neck_front[i]) {
+        m.face_neck += e;
+        ++m.face_neck_count;
+      } else {
+        m.face_above_neck += e;
+        ++m.face_above_neck_count;
+      }
       if (scan_index.nearest(t).sq_distance <= kObservedMm * kObservedMm) {
         m.face_observed += e;
         ++m.face_observed_count;
@@ -613,6 +627,8 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
       }
     }
     m.face_observed /= std::max(1, m.face_observed_count);
+    m.face_above_neck /= std::max(1, m.face_above_neck_count);
+    m.face_neck /= std::max(1, m.face_neck_count);
     m.face_unobserved /= std::max(1, m.face_unobserved_count);
   }
   if (!g_dump_dir.empty()) dump_correspondence_picture(ctx, name, truth, ict, on_truth, head_from_truth);
@@ -678,7 +694,10 @@ TriMesh skin_only(const generic::IctHead& h) { return h.skin; }
 void print_stage_correspondence(const Measured& m) {
   std::cout << "covered face, finest level: observed by the scan (a scan point within " << fmt(kObservedMm, 1)
             << " mm of the true vertex) " << fmt(m.face_observed) << " mm over " << m.face_observed_count
-            << " vertices, unobserved " << fmt(m.face_unobserved) << " mm over " << m.face_unobserved_count << "\n";
+            << " vertices, unobserved " << fmt(m.face_unobserved) << " mm over " << m.face_unobserved_count
+            << "; above the neck " << fmt(m.face_above_neck) << " mm over " << m.face_above_neck_count
+            << ", the neck's front (more than " << fmt(kNeckMm, 0) << " mm below the chin) " << fmt(m.face_neck)
+            << " mm over " << m.face_neck_count << "\n";
   if (m.stage_corr.empty()) return;
   std::cout << "correspondence after each stage (covered vertices, mm; per region: mean error, and the mean error "
                "vector in the head frame x left / y up / z forward):\n";
@@ -909,6 +928,12 @@ int main(int argc, char** argv) {
           }
         if (best >= kRegionMm && static_cast<int>(i) < kFaceEnd && x.y() > brow_y) ctx.region[i] = 7;
       }
+      // The ICT face vertices of the neck's front: more than kNeckMm below
+      // the chin (Multi-PIE landmark 8) on the neutral.
+      const double chin_y = neutral.skin.V(ctx.lm_ict[8], 1);
+      ctx.neck_front.assign(on_generic.size(), 0);
+      for (size_t i = 0; i < on_generic.size() && static_cast<int>(i) < kFaceEnd; ++i)
+        ctx.neck_front[i] = neutral.skin.V(static_cast<int>(i), 1) < chin_y - kNeckMm;
       std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
                 << " of " << f.size() << " face vertices\n\n";
     }
@@ -1058,6 +1083,7 @@ int main(int argc, char** argv) {
         ict_ctx.lm_ict = ctx.lm_ict;
         ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
         ict_ctx.region = ctx.region;
+        ict_ctx.neck_front = ctx.neck_front;
         ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.open_rings);
         if (g_peer_template.behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.behind_rings);
         fit::FitOptions fi = fo;
