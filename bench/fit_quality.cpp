@@ -19,7 +19,7 @@
 // form beside the peers' rows.
 //
 //   scripts/bench_fit_quality.sh, or build/bin/fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants]
-//                           [--no-realistic] [--json FILE] [--neutral] [--preset NAME] ...
+//                           [--no-realistic] [--json FILE] [--neutral] [--ict-template] [--preset NAME] ...
 //
 // Needs ../shared/data/ict (or $HEADFORGE_DATA/ict, or --ict); exits 0 with
 // a message when it is absent. A plain program (not Google Benchmark): one
@@ -717,6 +717,54 @@ void print_stage_correspondence(const Measured& m) {
 
 }  // namespace
 
+/// The peers' template vertex by vertex: the ICT neutral skin as the
+/// generic model (the feature boxes of the asset, which shares its frame; no
+/// clipping plane, as the peers had none; the 68 landmarks at their ICT
+/// vertices; no binding edges or constrained vertices, which are the
+/// asset's; stiff rims around the eyes and mouth and the points seen
+/// through them left out).
+Context ict_template_context(const Context& ctx, const TriMesh& neutral_skin) {
+  Context ict_ctx;
+  ict_ctx.model.control = neutral_skin;
+  if (g_peer_template.clip) ict_ctx.model.clip_planes = ctx.model.clip_planes;
+  ict_ctx.model.boxes = ctx.model.boxes;
+  for (auto& b : ict_ctx.model.boxes) b.landmarks.clear();  // asset vertex numbers (the default blend does not use them)
+  std::vector<int> face_of(static_cast<size_t>(neutral_skin.num_vertices()), -1), corner(face_of.size(), 0);
+  for (int f = 0; f < neutral_skin.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c)
+      if (face_of[neutral_skin.F(f, c)] < 0) {
+        face_of[neutral_skin.F(f, c)] = f;
+        corner[neutral_skin.F(f, c)] = c;
+      }
+  for (int i = 0; i < neutral_skin.num_vertices(); ++i)
+    ict_ctx.ict_points.push_back({"ict" + std::to_string(i), face_of[i], Eigen::Vector3d::Unit(corner[i])});
+  for (size_t k = 0; k < ctx.lm_points.size(); ++k) {
+    const int v = ctx.lm_ict[k];
+    ict_ctx.lm_points.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
+    ict_ctx.model.landmarks.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
+  }
+  ict_ctx.lm_ict = ctx.lm_ict;
+  ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
+  ict_ctx.region = ctx.region;
+  ict_ctx.neck_front = ctx.neck_front;
+  ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral_skin, g_peer_template.open_rings);
+  if (g_peer_template.behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral_skin, g_peer_template.behind_rings);
+  return ict_ctx;
+}
+
+/// The fit options of the ICT template (PeerTemplateSettings), control level
+/// only (the peers return the template's vertices).
+fit::FitOptions ict_template_options(const fit::FitOptions& fo) {
+  fit::FitOptions fi = fo;
+  fi.levels = 0;
+  fi.global.stiff_membrane = g_peer_template.open_membrane;
+  fi.global.tolerance = g_peer_template.tolerance;
+  fi.affine_icp_landmark_share = g_peer_template.icp_share;
+  fi.local.falloff = g_peer_template.falloff;
+  fi.global.membrane = g_peer_template.membrane;
+  return fi;
+}
+
 int main(int argc, char** argv) {
   std::filesystem::path ict;
   ict = headforge::core::shared_data_dir() / "ict";
@@ -726,6 +774,7 @@ int main(int argc, char** argv) {
   bool with_landmarks = false;
   bool no_auto = false;
   bool neutral_shape = false;
+  bool ict_template_heads = false;
   scansim::Preset preset = scansim::Preset::Typical;
   fit::FitOptions fo;
   fit::FoundLandmarkOptions flo;
@@ -748,6 +797,10 @@ int main(int argc, char** argv) {
     // --neutral: the random heads' placements with the ICT neutral's shape
     // (the floor of the method: the generic head asset was made from it).
     else if (a == "--neutral") neutral_shape = true;
+    // --ict-template: the random heads also fitted with the ICT neutral skin
+    // as the generic model and the 68 exact landmarks (the peers' template),
+    // which shares the truth's vertices: how much of the error is the asset's.
+    else if (a == "--ict-template") ict_template_heads = true;
     else if (a == "--preset") preset = scansim::parse_preset(next());
     else if (a == "--auto-landmarks") {
     } else if (a == "--auto-landmark-groups") {
@@ -937,6 +990,7 @@ int main(int argc, char** argv) {
       std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
                 << " of " << f.size() << " face vertices\n\n";
     }
+    const Context ict_ctx_heads = ict_template_heads ? ict_template_context(ctx, neutral.skin) : Context{};
     nlohmann::json out = {{"runs", nlohmann::json::array()}};
     std::vector<Measured> rows;
     for (int k = first_head; k < heads; ++k) {
@@ -997,6 +1051,15 @@ int main(int argc, char** argv) {
           rows.push_back(ml);
           out["runs"].push_back(measured_json(ml));
         }
+        if (ict_template_heads) {
+          Measured mi = fit_and_measure(ict_ctx_heads, name + ", ICT template, 68 exact landmarks", cloud, M, person.head,
+                                        truth_skin, person.placement.linear().transpose(), ict_template_options(fo), true,
+                                        g_peer_template.exact_weight);
+          std::cout << "\n" << mi.name << ":\n" << mi.stage_table << "\n";
+          print_stage_correspondence(mi);
+          rows.push_back(mi);
+          out["runs"].push_back(measured_json(mi));
+        }
       }
       g_scan_truth = nullptr;  // the scan ends with this iteration
     }
@@ -1054,45 +1117,8 @@ int main(int argc, char** argv) {
           mine.push_back(ml);
           out["realistic_landmarks"] = measured_json(ml);
         }
-        // The peers' template vertex by vertex: the ICT neutral skin as the
-        // generic model (the feature boxes of the asset, which shares its
-        // frame; no clipping plane, as the peers had none; the 68 landmarks
-        // at their ICT vertices; no binding edges or constrained vertices,
-        // which are the asset's; stiff rims around the eyes and mouth and the
-        // points seen through them left out), control level only (the peers
-        // return the template's vertices).
-        Context ict_ctx;
-        ict_ctx.model.control = neutral.skin;
-        if (g_peer_template.clip) ict_ctx.model.clip_planes = ctx.model.clip_planes;
-        ict_ctx.model.boxes = ctx.model.boxes;
-        for (auto& b : ict_ctx.model.boxes) b.landmarks.clear();  // asset vertex numbers (the default blend does not use them)
-        std::vector<int> face_of(static_cast<size_t>(neutral.skin.num_vertices()), -1), corner(face_of.size(), 0);
-        for (int f = 0; f < neutral.skin.num_faces(); ++f)
-          for (int c = 0; c < 3; ++c)
-            if (face_of[neutral.skin.F(f, c)] < 0) {
-              face_of[neutral.skin.F(f, c)] = f;
-              corner[neutral.skin.F(f, c)] = c;
-            }
-        for (int i = 0; i < neutral.skin.num_vertices(); ++i)
-          ict_ctx.ict_points.push_back({"ict" + std::to_string(i), face_of[i], Eigen::Vector3d::Unit(corner[i])});
-        for (size_t k = 0; k < ctx.lm_points.size(); ++k) {
-          const int v = ctx.lm_ict[k];
-          ict_ctx.lm_points.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
-          ict_ctx.model.landmarks.push_back({ctx.lm_points[k].name, face_of[v], Eigen::Vector3d::Unit(corner[v])});
-        }
-        ict_ctx.lm_ict = ctx.lm_ict;
-        ict_ctx.covered.assign(ict_ctx.ict_points.size(), 1);
-        ict_ctx.region = ctx.region;
-        ict_ctx.neck_front = ctx.neck_front;
-        ict_ctx.model.stiff_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.open_rings);
-        if (g_peer_template.behind_rings >= 0) ict_ctx.model.opening_vertices = fit::vertices_near_openings(neutral.skin, g_peer_template.behind_rings);
-        fit::FitOptions fi = fo;
-        fi.levels = 0;
-        fi.global.stiff_membrane = g_peer_template.open_membrane;
-        fi.global.tolerance = g_peer_template.tolerance;
-        fi.affine_icp_landmark_share = g_peer_template.icp_share;
-        fi.local.falloff = g_peer_template.falloff;
-        fi.global.membrane = g_peer_template.membrane;
+        const Context ict_ctx = ict_template_context(ctx, neutral.skin);
+        const fit::FitOptions fi = ict_template_options(fo);
         Measured mi = fit_and_measure(ict_ctx, "headforge, ICT neutral skin as the generic model, 68 exact landmarks",
                                       cloud, Eigen::Affine3d::Identity(), id5, id5.skin, place.linear().transpose(), fi,
                                       true, g_peer_template.exact_weight);
