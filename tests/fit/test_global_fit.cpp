@@ -369,6 +369,12 @@ TEST(GlobalFit, IctSkinReachesAnotherIdentity) {
   for (const fit::SmoothnessTerm term : {fit::SmoothnessTerm::UmbrellaOfDisplacement, fit::SmoothnessTerm::Umbrella}) {
     fit::GlobalFitOptions o;
     o.smoothness_term = term;
+    // The sanitizer run's 10,000 points are fewer than the 11,248 vertices:
+    // released (the points holding the surface along the normals only) and
+    // without landmarks nothing places the vertices along the surface, and
+    // they drift (measured 0.063 → 0.065 cm); held, they keep the start's
+    // placement.
+    if (test::sanitized_build()) o.tangential_release_steps = 0;
     // The thesis's term keeps creeping (it shrinks the mesh where data is
     // thin); six iterations show the trend and keep the test short.
     if (term == fit::SmoothnessTerm::Umbrella) {
@@ -393,11 +399,14 @@ TEST(GlobalFit, IctSkinReachesAnotherIdentity) {
       // is close to that floor (start 0.18%; measured 0.11%).
       EXPECT_LT(r.final.mean / diag, 0.0013);
       // The vertices come closer to the true identity's (measured 0.063 →
-      // 0.034 cm with the stiff start and the membrane, 0.046 cm without:
-      // the bound of 0.7 × the start fails without them): the fit follows
-      // the person, not only the points. The sanitizer run has 10,000
-      // points for 11,248 vertices, too few to follow as closely (measured
-      // 0.063 → 0.054 cm before the membrane).
+      // 0.040 cm with the tangential release, 0.034 cm held, 0.046 cm held
+      // without the stiff start and the membrane: the bound of 0.7 × the
+      // start fails without them): the fit follows the person, not only the
+      // points. The start is the best affine map through all vertices and
+      // there are no landmarks, so the release has nothing to give here and
+      // costs 0.006 cm. The sanitizer run has 10,000 points for 11,248
+      // vertices, too few to follow as closely (measured 0.063 → 0.054 cm
+      // held, before the membrane).
       EXPECT_LT(corr, (test::sanitized_build() ? 0.95 : 0.70) * corr0);
     } else {
       corr_thesis = corr;
