@@ -174,8 +174,12 @@ struct FaceLandmarkOptions {
   /// LandmarkGroup. Defaults from the errors measured on typical scans of
   /// random ICT heads (docs/detect.md): the jaw outline is 3.3 mm off on
   /// average (up to 7 mm) and left out; nose, eyes and mouth 1.0–1.3 mm,
-  /// brows 1.9 mm.
-  std::array<double, kLandmarkGroupCount> group_weights = {0.0, 1.0, 1.0, 1.0, 1.0};
+  /// brows 1.9 mm. Brows and eyes weigh half: their error is a bias that
+  /// changes from head to head (up to 3 mm), which global fitting's
+  /// tangential release carries into the face; covered face at the control
+  /// level over random heads 0–7 1.523 → 1.490 mm, over the unseen heads
+  /// 8–15 1.681 → 1.629 (docs/fit.md, "The tangential release").
+  std::array<double, kLandmarkGroupCount> group_weights = {0.0, 0.5, 1.0, 0.5, 1.0};
   /// Per-point offset added to each detected landmark, in the picture's
   /// frame (right, up, toward the camera) in generic-model units scaled by
   /// the pose: where the predictor's training data put a point and where
