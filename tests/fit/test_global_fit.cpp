@@ -234,6 +234,15 @@ TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
   // the sampling while failing if the release does nothing.
   EXPECT_GT(moved(r.V), 0.5 * slide.z());
   EXPECT_GT(moved(r.V), 5.0 * moved(held.V));
+  fit::GlobalFitOptions bad = released;
+  bad.tangential_release_steps = -1;
+  EXPECT_THROW(fit::fit_global(tube.m, tube.scan, bad), InvalidInput);
+  bad = released;
+  bad.tangential_hold = 1.5;
+  EXPECT_THROW(fit::fit_global(tube.m, tube.scan, bad), InvalidInput);
+  bad = released;
+  bad.reference_shape = RowMatX3d::Zero(3, 3);
+  EXPECT_THROW(fit::fit_global(tube.m, tube.scan, bad), InvalidInput);
 }
 
 TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {

@@ -219,6 +219,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   result.points = scan.size();
   if (model.control.num_faces() == 0) throw InvalidInput("the generic model has no faces");
   if (scan.size() == 0) throw InvalidInput("the scan has no points");
+  if (!(options.generic_shape_share >= 0.0 && options.generic_shape_share <= 1.0))
+    throw InvalidInput("the generic shape's share must lie in [0, 1]");
   if (!scan.P.allFinite()) throw InvalidInput("the scan has non-finite point coordinates");
   result.diagonal = bounding_box(scan.P).diagonal();
   const double diag = result.diagonal;

@@ -74,6 +74,10 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
   if (!(o.behind_opening >= 0.0)) throw InvalidInput("the limit behind the openings must be non-negative");
   if (!(o.point_to_plane >= 0.0 && o.point_to_plane <= 1.0))
     throw InvalidInput("the point-to-plane share must lie in [0, 1]");
+  if (o.tangential_release_steps < 0 || !(o.tangential_hold >= 0.0 && o.tangential_hold <= 1.0))
+    throw InvalidInput("the tangential release needs a non-negative step count and a held share in [0, 1]");
+  if (o.reference_shape.rows() > 0 && (o.reference_shape.rows() != nv || !o.reference_shape.allFinite()))
+    throw InvalidInput("the reference shape must give a finite position for every vertex");
   if (!(o.mesh_to_scan >= 0.0 && o.landmark_weight >= 0.0 && o.mesh_to_scan_tangential > 0.0))
     throw InvalidInput("the mesh-to-scan and landmark weights must be non-negative");
   if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");

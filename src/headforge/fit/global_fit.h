@@ -237,7 +237,7 @@ struct GlobalFitOptions {
   int tangential_release_steps = 20;
   /// The share of the held target kept in the released one (the fixed point
   /// then has a tangential spring of about this weight against the normal
-  /// one's 1).
+  /// one's 1). The release replaces β's targets after the first solve.
   double tangential_hold = 0.0;
   /// The shape the smoothness, membrane and binding terms keep (#V×3, scan
   /// units; empty: the start positions).
