@@ -124,10 +124,16 @@ TEST(GlobalFit, StiffMembraneMovesTheMeshAsAWhole) {
 }
 
 // A unit-radius open tube along z over [-1, 1] and points on a tube twice as
-// long: the slide along the axis is invisible to the data.
+// long: the slide along the axis is invisible to the data. Eight weak
+// landmarks (ω 0.2, the detector's 10 × 0.02) ask for a slide of 0.1 along
+// it; the points hold their feet (no tangential release).
 struct TubeCase {
   TriMesh m;
   PointCloud scan;
+  Eigen::Vector3d slide = Eigen::Vector3d(0.0, 0.0, 0.1);
+  fit::GlobalFitOptions weak;
+  /// How far the tube moved along its axis (mean over the vertices).
+  double moved(const RowMatX3d& V) const { return (V.col(2) - m.V.col(2)).mean(); }
 };
 TubeCase tube_on_longer_tube() {
   TubeCase c;
@@ -155,6 +161,15 @@ TubeCase tube_on_longer_tube() {
     const double a = 2.0 * M_PI * U(rng);
     scan.P.row(i) << std::cos(a), std::sin(a), -2.0 + 4.0 * U(rng);
   }
+  c.weak.landmark_weight = 0.2;
+  c.weak.tangential_release_steps = 0;
+  for (int f = 0; f < m.num_faces(); f += m.num_faces() / 8) {
+    fit::SurfaceTarget l;
+    l.face = f;
+    l.bary = Eigen::Vector3d::UnitX();
+    l.target = m.V.row(m.F(f, 0)).transpose() + c.slide;
+    c.weak.landmarks.push_back(l);
+  }
   return c;
 }
 
@@ -169,18 +184,9 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
   const TubeCase tube = tube_on_longer_tube();
   const TriMesh& m = tube.m;
   const PointCloud& scan = tube.scan;
-  const Eigen::Vector3d slide(0.0, 0.0, 0.1);
-  fit::GlobalFitOptions o;
-  o.landmark_weight = 0.2;
-  o.tangential_release_steps = 0;  // the points hold their feet
-  for (int f = 0; f < m.num_faces(); f += m.num_faces() / 8) {
-    fit::SurfaceTarget l;
-    l.face = f;
-    l.bary = Eigen::Vector3d::UnitX();
-    l.target = m.V.row(m.F(f, 0)).transpose() + slide;
-    o.landmarks.push_back(l);
-  }
-  auto moved = [&](const RowMatX3d& V) { return (V.col(2) - m.V.col(2)).mean(); };
+  const Eigen::Vector3d& slide = tube.slide;
+  const fit::GlobalFitOptions& o = tube.weak;
+  auto moved = [&](const RowMatX3d& V) { return tube.moved(V); };
   const fit::GlobalFitResult weak = fit::fit_global(m, scan, o);
   fit::GlobalFitOptions anchored = o;
   anchored.stiff_landmark_factor = 100.0;
@@ -209,18 +215,9 @@ TEST(GlobalFit, StiffLandmarkFactorSlidesTheMeshWithItsLandmarks) {
 // its axis, which the data cannot see.
 TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
   const TubeCase tube = tube_on_longer_tube();
-  const Eigen::Vector3d slide(0.0, 0.0, 0.1);
-  fit::GlobalFitOptions o;
-  o.landmark_weight = 0.2;
-  o.tangential_release_steps = 0;  // the points hold their feet
-  for (int f = 0; f < tube.m.num_faces(); f += tube.m.num_faces() / 8) {
-    fit::SurfaceTarget l;
-    l.face = f;
-    l.bary = Eigen::Vector3d::UnitX();
-    l.target = tube.m.V.row(tube.m.F(f, 0)).transpose() + slide;
-    o.landmarks.push_back(l);
-  }
-  auto moved = [&](const RowMatX3d& V) { return (V.col(2) - tube.m.V.col(2)).mean(); };
+  const Eigen::Vector3d& slide = tube.slide;
+  const fit::GlobalFitOptions& o = tube.weak;
+  auto moved = [&](const RowMatX3d& V) { return tube.moved(V); };
   const fit::GlobalFitResult held = fit::fit_global(tube.m, tube.scan, o);
   fit::GlobalFitOptions released = o;
   released.tangential_release_steps = fit::GlobalFitOptions{}.tangential_release_steps;
