@@ -143,10 +143,13 @@ struct GlobalFitOptions {
   /// displacement field, it charges a region for sliding relative to its
   /// neighbours, so a stiff start moves the mesh almost as a whole
   /// (the stiffness schedule of non-rigid ICP). 0, 0: off. Defaults 16 →
-  /// 0.02 measured (docs/fit.md): a final 0.06–0.25 keeps the eyes off the
+  /// 0.04 measured (docs/fit.md): a final 0.06–0.25 keeps the eyes off the
   /// eyeballs seen through the lids on the realistic scan but stops a
-  /// random head's smaller nose from shrinking into place.
-  double membrane = 0.02;
+  /// random head's smaller nose from shrinking into place; with the
+  /// tangential release 0.04 beats 0.02 on every scan set (random heads
+  /// 0–7 1.490 → 1.482 mm, 8–15 1.629 → 1.604, realistic 0.79 → 0.73).
+  /// The CT face fit keeps 0.02 (CtFaceFitOptions::membrane).
+  double membrane = 0.04;
   double membrane_initial = 16.0;
   /// A constant membrane weight on the edges of `stiff_vertices` (e.g. the
   /// generic head's closed eye caps, which eyeball points seen through an
