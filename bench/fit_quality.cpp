@@ -818,6 +818,9 @@ int main(int argc, char** argv) {
       detector_options.lights.clear();
       for (const Eigen::Vector2d& xy : bench::parse_views(next())) detector_options.lights.emplace_back(xy.x(), xy.y(), 1.0);
     } else if (a == "--detector-view-mean") detector_options.view_median = false;
+    // --jaw-outline W: the detector's jaw points held along the outline
+    // with weight W (fit::FoundLandmarkOptions::jaw_outline_weight).
+    else if (a == "--jaw-outline") flo.jaw_outline_weight = std::stod(next());
     else if (a == "--detector-offsets") detector_options.offsets = bench::read_offsets_table(next());
     else if (a == "--scan-set") {
       // Experiments on the typical scans: --scan-set NAME=VALUE (chin, ears, hair, noise, outliers, misreg).
@@ -895,7 +898,7 @@ int main(int argc, char** argv) {
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--jaw-outline W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
   }

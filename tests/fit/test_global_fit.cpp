@@ -242,6 +242,51 @@ TEST(GlobalFit, TangentialReleaseLetsTheLandmarksSlideTheMesh) {
   EXPECT_THROW(fit::fit_global(tube.m, tube.scan, bad), InvalidInput);
 }
 
+// A landmark held along one direction (SurfaceTarget::along) is free across
+// it: the tube's landmarks ask for the slide along the axis and, in the
+// same targets, for a junk offset across it (0.3 outward and 0.3 around, as
+// a frontal picture's outline point is off in depth). Held along the axis
+// only, they slide the tube as the clean 3-D targets do and ignore the junk;
+// as 3-D targets the junk pulls the landmarks off the tube and twists it.
+TEST(GlobalFit, LandmarkHeldAlongADirectionIsFreeAcrossIt) {
+  const TubeCase tube = tube_on_longer_tube();
+  fit::GlobalFitOptions clean = tube.weak;
+  clean.tangential_release_steps = fit::GlobalFitOptions{}.tangential_release_steps;
+  fit::GlobalFitOptions junk = clean, along = clean;
+  for (size_t k = 0; k < clean.landmarks.size(); ++k) {
+    const Eigen::Vector3d p = clean.landmarks[k].target;
+    const Eigen::Vector3d out(p.x(), p.y(), 0.0), around(-p.y(), p.x(), 0.0);
+    junk.landmarks[k].target = along.landmarks[k].target = p + 0.3 * out + 0.3 * around;
+    along.landmarks[k].along = Eigen::Vector3d(0.0, 0.0, 2.0);  // any length
+  }
+  const fit::GlobalFitResult rc = fit::fit_global(tube.m, tube.scan, clean);
+  const fit::GlobalFitResult rj = fit::fit_global(tube.m, tube.scan, junk);
+  const fit::GlobalFitResult ra = fit::fit_global(tube.m, tube.scan, along);
+  // Twist: the mean turn about the axis (radians); radius: the largest
+  // departure from 1 over the vertices.
+  auto twist = [&](const RowMatX3d& V) {
+    double t = 0.0;
+    for (int v = 0; v < V.rows(); ++v)
+      t += std::remainder(std::atan2(V(v, 1), V(v, 0)) - std::atan2(tube.m.V(v, 1), tube.m.V(v, 0)), 2.0 * M_PI);
+    return t / V.rows();
+  };
+  auto radius_off = [](const RowMatX3d& V) { return (V.leftCols(2).rowwise().norm().array() - 1.0).abs().maxCoeff(); };
+  std::cout << "slide (of 0.1) / twist (rad) / radius off: clean " << tube.moved(rc.V) << " / " << twist(rc.V) << " / "
+            << radius_off(rc.V) << "; junk in 3-D " << tube.moved(rj.V) << " / " << twist(rj.V) << " / "
+            << radius_off(rj.V) << "; junk held along the axis " << tube.moved(ra.V) << " / " << twist(ra.V) << " / "
+            << radius_off(ra.V) << "\n";
+  // Measured: slide 0.0737 clean and held along the axis, 0.058 with the
+  // junk in 3-D; twist 0.0003 against the junk's 0.062 rad; radius off
+  // 0.007 (as clean) against 0.096. The bounds leave the sampling room and
+  // fail if the direction is ignored.
+  EXPECT_NEAR(tube.moved(ra.V), tube.moved(rc.V), 0.1 * tube.moved(rc.V));
+  EXPECT_LT(std::abs(twist(ra.V)), 0.1 * std::abs(twist(rj.V)));
+  EXPECT_LT(radius_off(ra.V), 0.01);
+  fit::GlobalFitOptions bad = along;
+  bad.landmarks[0].along = Eigen::Vector3d(0.0, std::nan(""), 1.0);
+  EXPECT_THROW(fit::fit_global(tube.m, tube.scan, bad), InvalidInput);
+}
+
 TEST(GlobalFit, ConstrainedVerticesStayAndHolesKeepTheirShape) {
   const TriMesh m = test::icosphere(3);
   PointCloud scan;

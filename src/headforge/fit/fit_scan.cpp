@@ -239,11 +239,14 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   std::vector<SurfaceTarget> landmark_targets;
   RowMatX3d lm_generic(0, 3), lm_scan(0, 3);
   auto match_landmarks = [&](const std::vector<std::pair<std::string, Eigen::Vector3d>>& given,
-                             const std::vector<double>& weights, const std::vector<double>& anchors = {}) {
+                             const std::vector<double>& weights, const std::vector<double>& anchors = {},
+                             const std::vector<Eigen::Vector3d>& directions = {}) {
     if (!weights.empty() && weights.size() != given.size())
       throw InvalidInput("the landmark weights do not match the landmarks in number");
     if (!anchors.empty() && anchors.size() != given.size())
       throw InvalidInput("the landmark anchors do not match the landmarks in number");
+    if (!directions.empty() && directions.size() != given.size())
+      throw InvalidInput("the landmark directions do not match the landmarks in number");
     for (size_t li = 0; li < given.size(); ++li) {
       const auto& [name, target] = given[li];
       const double lw = weights.empty() ? 1.0 : weights[li];
@@ -257,7 +260,9 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
       }
       if (it->face < 0 || it->face >= model.control.num_faces() || !target.allFinite())
         throw InvalidInput("landmark '" + name + "' has a face out of range or a non-finite target");
-      landmark_targets.push_back({it->face, it->bary, target, lw, anchors.empty() ? 1.0 : anchors[li]});
+      const Eigen::Vector3d along = directions.empty() ? Eigen::Vector3d::Zero() : directions[li];
+      if (!along.allFinite()) throw InvalidInput("landmark '" + name + "' has a non-finite direction");
+      landmark_targets.push_back({it->face, it->bary, target, lw, anchors.empty() ? 1.0 : anchors[li], along});
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       for (int k = 0; k < 3; ++k) g += it->bary[k] * model.control.V.row(model.control.F(it->face, k)).transpose();
       lm_generic.conservativeResize(lm_generic.rows() + 1, 3);
@@ -303,7 +308,8 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     for (Eigen::Index i = 0; i < sub.rows(); ++i) sub.row(i) = scan.P.row(idx[static_cast<size_t>(i) * stride]);
     std::vector<AffineLandmark> alm;
     for (size_t i = 0; i < landmark_targets.size(); ++i)
-      alm.push_back({lm_generic.row(static_cast<Eigen::Index>(i)).transpose(), landmark_targets[i].target,
+      if (landmark_targets[i].along.squaredNorm() == 0.0)
+        alm.push_back({lm_generic.row(static_cast<Eigen::Index>(i)).transpose(), landmark_targets[i].target,
                      landmark_targets[i].weight});
     result.initial.transform =
         refine_affine(model.control, sub, result.initial.transform, diag, options.affine_icp_iterations,
@@ -323,7 +329,7 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     std::vector<double> weights = found.weights;
     if (weights.empty()) weights.assign(found.landmarks.size(), 1.0);
     for (double& w : weights) w *= options.found_landmark_weight;
-    match_landmarks(found.landmarks, weights, found.anchors);
+    match_landmarks(found.landmarks, weights, found.anchors, found.directions);
     result.found_landmarks = static_cast<int>(landmark_targets.size());
     if (!landmark_targets.empty() && options.found_landmark_affine_share > 0.0) affine_icp();
     result.landmark_seconds = seconds_since(t_detect);

@@ -70,6 +70,9 @@ struct FoundLandmarks {
   /// Each one's share of global fitting's stiff-start factor
   /// (SurfaceTarget::anchor; empty: all 1).
   std::vector<double> anchors;
+  /// Each one's SurfaceTarget::along (empty, or a zero row: held in 3-D; a
+  /// direction: held along it only, and left out of the affine ICP).
+  std::vector<Eigen::Vector3d> directions;
   std::vector<std::string> warnings;
 };
 

@@ -49,6 +49,29 @@ LandmarkSource facial_landmark_source(std::shared_ptr<const detect::FaceLandmark
       found.landmarks.emplace_back(l.name, l.position);
       found.weights.push_back(w);
       found.anchors.push_back(options.anchor_groups[static_cast<size_t>(l.group)]);
+      found.directions.push_back(Eigen::Vector3d::Zero());
+    }
+    if (options.jaw_outline_weight > 0.0) {
+      // The jaw outline (points 0..16 in order): each held along the
+      // polyline's tangent in the picture (central difference, one-sided at
+      // the ends); its position's depth does not matter then.
+      const detect::FaceCamera& cam = r.camera;
+      constexpr int kJaw = 17;
+      for (int k = 0; k < kJaw && k < static_cast<int>(r.landmarks.size()); ++k) {
+        const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(k)];
+        if (l.group != detect::LandmarkGroup::Jaw || l.weight > 0.0) continue;
+        const Eigen::Vector2d a = r.landmarks[static_cast<size_t>(std::max(0, k - 1))].pixel;
+        const Eigen::Vector2d b = r.landmarks[static_cast<size_t>(std::min(kJaw - 1, k + 1))].pixel;
+        const Eigen::Vector3d t = (b.x() - a.x()) * cam.right - (b.y() - a.y()) * cam.up;  // pixel y points down
+        if (!(t.norm() > 0.0) || !t.allFinite()) continue;
+        // Any depth will do: the direction lies in the picture plane.
+        const Eigen::Vector3d p = l.valid ? l.position : cam.unproject(l.pixel.x(), l.pixel.y(), 0.0);
+        if (!p.allFinite()) continue;
+        found.landmarks.emplace_back(l.name, p);
+        found.weights.push_back(options.jaw_outline_weight);
+        found.anchors.push_back(options.anchor_groups[static_cast<size_t>(l.group)]);
+        found.directions.push_back(t.normalized());
+      }
     }
     return found;
   };

@@ -32,6 +32,16 @@ struct FoundLandmarkOptions {
   /// change sign between heads, and anchoring them too moved random head 5's
   /// face 0.17 mm further off (docs/fit.md).
   std::array<double, detect::kLandmarkGroupCount> anchor_groups = {0.0, 0.0, 1.0, 0.0, 1.0};
+  /// Weight of the jaw outline's points held along the outline only
+  /// (SurfaceTarget::along: the tangent of the 17-point jaw polyline in the
+  /// picture), where the detector's group weight for the jaw is 0: a point
+  /// of the face's outline in a frontal picture is a poor 3-D point (its
+  /// depth is 3.3 mm off on average) but says how high, or how far to the
+  /// side, the outline's point lies. 0: not used (default). Measured at
+  /// the control level (covered face, docs/fit.md): 0.5 took random heads
+  /// 0–7 1.482 → 1.469 mm but heads 8–15 only 1.604 → 1.603 and the
+  /// realistic scan 0.73 → 0.75; 1: 1.470 and 0.76.
+  double jaw_outline_weight = 0.0;
 };
 
 /// A landmark source over a loaded detector (shared: one model file serves

@@ -83,7 +83,7 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
   if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");
   for (const SurfaceTarget& l : o.landmarks)
     if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite() ||
-        !(l.weight >= 0.0) || !(l.anchor >= 0.0))
+        !(l.weight >= 0.0) || !(l.anchor >= 0.0) || !l.along.allFinite())
       throw InvalidInput("a landmark constraint names a face out of range or has non-finite coordinates");
 }
 
@@ -413,10 +413,25 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
       const int f = l.face;
       const double wl = o.landmark_weight * landmark_scale(l);
       for (int i = 0; i < 3; ++i) {
-        rhs.row(mesh.F(f, i)) += wl * l.bary[i] * l.target.transpose();
+        if (l.along.squaredNorm() == 0.0) rhs.row(mesh.F(f, i)) += wl * l.bary[i] * l.target.transpose();
         for (int j = 0; j < 3; ++j) a[slot[f][3 * i + j]] += wl * l.bary[i] * l.bary[j];
       }
     }
+    // The landmarks held along one direction: each pulled to its position
+    // on `V` moved along the direction onto its target's plane.
+    auto along_rhs = [&](const RowMatX3d& V) {
+      RowMatX3d out = RowMatX3d::Zero(nv, 3);
+      for (const SurfaceTarget& l : o.landmarks) {
+        if (l.along.squaredNorm() == 0.0) continue;
+        const Eigen::Vector3d u = l.along.normalized();
+        Eigen::Vector3d q = Eigen::Vector3d::Zero();
+        for (int i = 0; i < 3; ++i) q += l.bary[i] * V.row(mesh.F(l.face, i)).transpose();
+        const Eigen::Vector3d t = q + u * u.dot(l.target - q);
+        const double wl = o.landmark_weight * landmark_scale(l);
+        for (int i = 0; i < 3; ++i) out.row(mesh.F(l.face, i)) += wl * l.bary[i] * t.transpose();
+      }
+      return out;
+    };
     RowMatX3d X(nv, 3);
     Eigen::ConjugateGradient<SpMat, Eigen::Lower | Eigen::Upper> cg;
     if (o.solver == LinearSolver::Cholesky) {
@@ -437,7 +452,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
                        ? Eigen::VectorXd(ldlt.solve(Eigen::VectorXd(b.col(c))))
                        : Eigen::VectorXd(cg.solveWithGuess(Eigen::VectorXd(b.col(c)), Eigen::VectorXd(guess.col(c))));
     };
-    solve(rhs + point_rhs(T), result.V);
+    solve(rhs + point_rhs(T) + along_rhs(result.V), result.V);
     // Tangential release: each point's target moves to its foot at the
     // solution (same triangle and barycentrics) plus its normal offset, so
     // the data holds the surface along the normals only (the fixed point is
@@ -454,7 +469,7 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
         if (T_held.rows() > 0) T.row(p) = o.tangential_hold * T_held.row(p) + (1.0 - o.tangential_hold) * T.row(p);
       }
       const RowMatX3d guess = X;
-      solve(rhs + point_rhs(T), guess);
+      solve(rhs + point_rhs(T) + along_rhs(guess), guess);
     }
     if (!X.allFinite()) throw ProcessingError("the global fitting solve produced non-finite positions");
     result.V = X;
@@ -472,7 +487,9 @@ GlobalFitResult fit_global(const TriMesh& mesh, const PointCloud& scan, const Gl
     for (const SurfaceTarget& l : o.landmarks) {
       Eigen::Vector3d q = Eigen::Vector3d::Zero();
       for (int i = 0; i < 3; ++i) q += l.bary[i] * X.row(mesh.F(l.face, i)).transpose();
-      it.e_landmark += landmark_scale(l) * (q - l.target).squaredNorm();
+      const double d2 = l.along.squaredNorm() == 0.0 ? (q - l.target).squaredNorm()
+                                                      : std::pow(l.along.normalized().dot(q - l.target), 2);
+      it.e_landmark += landmark_scale(l) * d2;
     }
     it.e_smooth = displacement ? (L * (X - V0)).squaredNorm() : (L * X).squaredNorm();
     if (use_membrane)

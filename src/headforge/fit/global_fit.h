@@ -125,6 +125,14 @@ struct SurfaceTarget {
   /// Its share of the stiff start's landmark factor (GlobalFitOptions::
   /// stiff_landmark_factor): 1 all of it, 0 none.
   double anchor = 1.0;
+  /// Zero: the point is pulled to `target` (default). Otherwise the point
+  /// is held along this direction only (any length; normalised): the term
+  /// is (a·(q − target))², a the unit direction, and the point is free
+  /// across it, e.g. a point of the face's outline in a frontal picture
+  /// known only along the outline. Solved like the tangential release: each
+  /// solve pulls the point to its current position moved along a onto the
+  /// target's plane.
+  Eigen::Vector3d along = Eigen::Vector3d::Zero();
 };
 
 struct GlobalFitOptions {
