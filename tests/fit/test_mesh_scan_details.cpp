@@ -21,15 +21,23 @@ struct Split {
   double newer = 0.0;    // mean distance of the vertices introduced by the levels
 };
 
+// Over the finest level's vertices inside the clipping planes: beyond them
+// (the neck's back, where the generic reaches past the tilted neck plane)
+// the fit has no data by design.
 Split distances(const FitResult& r, const TriMesh& scan, int nv0) {
   const TriMesh finest = subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, r.hierarchy.hierarchy.levels());
   const MeshIndex index(scan);
   const ClosestPoints cp = index.closest_points(finest.V);
   Split s;
+  int control = 0, newer = 0;
   const int n = static_cast<int>(finest.V.rows());
-  for (int v = 0; v < n; ++v) (v < nv0 ? s.control : s.newer) += cp.distance[v];
-  s.control /= nv0;
-  s.newer /= (n - nv0);
+  for (int v = 0; v < n; ++v) {
+    if (!kept_by_planes(r.initial.final_scan_planes, finest.V.row(v).transpose())) continue;
+    (v < nv0 ? s.control : s.newer) += cp.distance[v];
+    ++(v < nv0 ? control : newer);
+  }
+  s.control /= std::max(1, control);
+  s.newer /= std::max(1, newer);
   return s;
 }
 
@@ -66,10 +74,11 @@ TEST(MeshScanDetails, ControlVerticesLandOnTheScanSurface) {
   o.levels = 1;
   const FitResult r = fit_scan(model, scan, o);
   const Split with = distances(r, mesh, model.control.num_vertices());
-  // Measured (1 level, scan diagonal 12.8): mean distance of the control
-  // vertices 0.0006 against 0.0014 for the newer ones; without control
-  // details 0.0129 against 0.0023 (before point-to-plane local fitting
-  // 0.0011 / 0.0030 and 0.0160 / 0.0074).
+  // Measured (1 level, scan diagonal 12.8, vertices inside the clipping
+  // planes): mean distance of the control vertices 0.0004 against 0.0010
+  // for the newer ones; without control details 0.0089 against 0.0016 (over
+  // all vertices, before the bust's triangles were left out of the target:
+  // 0.0006 / 0.0014 and 0.0129 / 0.0023).
   // The control vertices are displaced onto the surface like the others
   // (they are not where normal lines reach into creases first).
   EXPECT_LT(with.control, with.newer);
@@ -151,6 +160,40 @@ TEST(MeshScanDetails, EarsFollowTheScanWithoutCrumpling) {
   // facial landmark detector, as headforge fit runs, the distance is lower
   // than before it: 0.0651 → 0.0646): within 4%.
   EXPECT_LT(r.stages.back().mean, 1.04 * rb.stages.back().mean);
+}
+
+
+// The mannequin's scan goes on below the neck (the bust), which the
+// clipping planes cut away for fitting. Its triangles there are not a
+// detail target either: the normal lines of the neck's open edge would
+// reach the bust and fold the edge out onto it (flaps beyond the neck
+// plane at the finest level, as headforge demo once showed).
+TEST(MeshScanDetails, NeckEdgeStaysInsideTheClippingPlanes) {
+  HEADFORGE_REQUIRE_CGAL_DEMO(path, "data/meshes/mannequin-devil.off");
+  const MeshScanCase c = mesh_scan_case(path, false);
+  const FitResult r = fit_scan(c.model, c.scan, c.options);  // 3 levels, as headforge fit runs
+  const TriMesh finest = subdiv::hierarchy_level_mesh(r.hierarchy.hierarchy, r.hierarchy.hierarchy.levels());
+  ASSERT_FALSE(r.initial.final_scan_planes.empty());
+  // How far a mesh reaches beyond each plane (0 inside).
+  auto beyond = [&](const RowMatX3d& V, const ClipPlane& p) {
+    double worst = 0.0;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      worst = std::max(worst, -(p.head<3>().dot(V.row(v).transpose()) + p.w()) / p.head<3>().norm());
+    return worst;
+  };
+  const double diag = bounding_box(c.scan.P).diagonal();
+  double grown = 0.0;  // the most the finest level reaches beyond a plane further than the control mesh does
+  for (const ClipPlane& p : r.initial.final_scan_planes) {
+    std::printf("beyond a clipping plane (%% of the diagonal %.2f): control %.3f%%, finest level %.3f%%\n", diag,
+                100.0 * beyond(r.control.V, p) / diag, 100.0 * beyond(finest.V, p) / diag);
+    grown = std::max(grown, beyond(finest.V, p) - beyond(r.control.V, p));
+  }
+  // Measured: the control mesh's open edge lies 8.02% beyond the tilted neck
+  // plane at its back; the finest level reaches 0.001% further, against
+  // 1.31% (0.76 scan units, the flaps) with the bust's triangles as detail
+  // target. 0.5% of the diagonal is far below the flaps and above the
+  // butterfly's own overshoot at an open edge.
+  EXPECT_LT(grown, 0.005 * diag);
 }
 
 }  // namespace

@@ -402,10 +402,23 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     t = Clock::now();
     std::unique_ptr<subdiv::DetailTarget> target;
     if (options.scan_faces.rows() > 0) {
-      // The scan's own triangles: details from the surface itself.
+      // The scan's own triangles: details from the surface itself, without
+      // those the clipping planes cut away (the bust below the neck, which
+      // global fitting leaves out too): the normal lines of the neck's open
+      // edge would otherwise reach it and fold the edge out onto it.
+      std::vector<char> kept_point(static_cast<size_t>(scan.size()), 0);
+      for (int r : kept_rows) kept_point[static_cast<size_t>(r)] = 1;
+      std::vector<int> kept_faces;
+      for (Eigen::Index f = 0; f < options.scan_faces.rows(); ++f)
+        if (kept_point[options.scan_faces(f, 0)] && kept_point[options.scan_faces(f, 1)] &&
+            kept_point[options.scan_faces(f, 2)])
+          kept_faces.push_back(static_cast<int>(f));
+      if (kept_faces.empty()) throw ProcessingError("the clipping planes keep no triangle of the scan");
       TriMesh surface;
       surface.V = scan.P;
-      surface.F = options.scan_faces;
+      surface.F.resize(static_cast<Eigen::Index>(kept_faces.size()), 3);
+      for (size_t i = 0; i < kept_faces.size(); ++i)
+        surface.F.row(static_cast<Eigen::Index>(i)) = options.scan_faces.row(kept_faces[i]);
       subdiv::SurfaceTarget::Options so;
       so.max_distance = options.detail_max_distance * diag;
       target = std::make_unique<subdiv::SurfaceTarget>(surface, so);
