@@ -102,7 +102,6 @@ CtFaceFitResult fit_face_to_skin(const TriMesh& skin, const std::vector<std::uin
   fit::FitOptions fo;
   fo.levels = options.levels;
   fo.reporter = options.reporter;
-  fo.global.membrane = options.membrane;
   if (options.given_orientation) {
     fo.initial.up = options.up.normalized();
     fo.initial.forward = options.forward.normalized();

@@ -49,10 +49,6 @@ struct CtFaceFitOptions {
   Eigen::Vector3d forward = -Eigen::Vector3d::UnitY();
   /// Pass up / forward to the fit (false: the fit's orientation search).
   bool given_orientation = true;
-  /// Global fitting's final membrane weight (GlobalFitOptions::membrane).
-  /// 0.02, not the scan fit's 0.04: on the shared CT head 0.04 left two
-  /// inverted soft-tissue prisms, 0.02 none (tests/anatomy/test_ct_anatomy.cpp).
-  double membrane = 0.02;
   fit::GenericModelOptions model;
   Reporter* reporter = nullptr;
 };

@@ -62,7 +62,10 @@ struct PrismRepairOptions {
   /// mean unit normal of their outer triangles and shrink their thickness by
   /// `shrink` (a thin wedge whose vertical edges lie on the outer side of all
   /// its corner's triangles is valid). Only those corners change.
-  int max_shrink_rounds = 60;
+  /// The rounds stop as soon as no wedge is inverted; each round's turned
+  /// directions can invert a neighbouring wedge, which the next round
+  /// takes up (the shared CT head: 47–62 rounds; a cap of 60 left 3).
+  int max_shrink_rounds = 200;
   double shrink = 0.85;
 };
 

@@ -156,7 +156,6 @@ struct GlobalFitOptions {
   /// random head's smaller nose from shrinking into place; with the
   /// tangential release 0.04 beats 0.02 on every scan set (random heads
   /// 0–7 1.490 → 1.482 mm, 8–15 1.629 → 1.604, realistic 0.79 → 0.73).
-  /// The CT face fit keeps 0.02 (CtFaceFitOptions::membrane).
   double membrane = 0.04;
   double membrane_initial = 16.0;
   /// A constant membrane weight on the edges of `stiff_vertices` (e.g. the
