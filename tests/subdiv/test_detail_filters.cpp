@@ -104,5 +104,64 @@ TEST(DetailFilters, OffsetsLongerThanTheRatioOfTheSplitEdgeAreRejected) {
   EXPECT_THROW(build_hierarchy(ev, g, target, o), InvalidInput);
 }
 
+
+// Offsets by side: `fold` where x > 0.3, `bump` where x < −0.3, 0 between.
+class SidesTarget : public DetailTarget {
+ public:
+  SidesTarget(double fold, double bump) : fold_(fold), bump_(bump) {}
+  std::optional<double> offset(const Eigen::Vector3d& p, const Eigen::Vector3d&) const override {
+    return p.x() > 0.3 ? fold_ : p.x() < -0.3 ? bump_ : 0.0;
+  }
+
+ private:
+  double fold_, bump_;
+};
+
+// Faces of `faces` whose normal on V points against their normal on W.
+int flipped_faces(const RowMatX3i& faces, const RowMatX3d& W, const RowMatX3d& V) {
+  int n = 0;
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    auto normal = [&](const RowMatX3d& X) {
+      const Eigen::RowVector3d a = X.row(faces(f, 0));
+      return Eigen::RowVector3d((X.row(faces(f, 1)) - a).cross(X.row(faces(f, 2)) - a));
+    };
+    n += normal(W).dot(normal(V)) < 0.0;
+  }
+  return n;
+}
+
+TEST(DetailFilters, DetailsThatFoldTheLevelAreReduced) {
+  // The unit icosphere, one level: offsets of −1.5 on the side x > 0.3 push
+  // those new vertices through the centre (every face there turns over);
+  // +0.05 on the side x < −0.3 folds nothing and must stay.
+  const TriMesh sphere = test::icosphere(2);
+  HierarchyEvaluator ev(sphere.F, sphere.num_vertices(), 1);
+  HierarchyOptions o;
+  o.levels = 1;
+  o.max_detail_edge_ratio = 0.0;  // the other filters off: only the unfolding acts
+  o.detail_spike_ratio = 0.0;
+  const RowMatX3d W = build_hierarchy(ev, sphere, SidesTarget(0.0, 0.0), o).levels[1];
+  const RowMatX3i& faces = ev.subdivider().faces(1);
+  const SidesTarget target(-1.5, 0.05);
+  o.unfold_rounds = 0;
+  const HierarchyBuildResult raw = build_hierarchy(ev, sphere, target, o);
+  o.unfold_rounds = HierarchyOptions{}.unfold_rounds;
+  const HierarchyBuildResult r = build_hierarchy(ev, sphere, target, o);
+  const int before = flipped_faces(faces, W, raw.levels[1]), after = flipped_faces(faces, W, r.levels[1]);
+  std::printf("flipped faces: %d without unfolding, %d with (%d details reduced)\n", before, after, r.stats[1].unfolded);
+  // Measured: 348 faces turned over without the unfolding, 0 with it (168
+  // details reduced).
+  EXPECT_GT(before, 50);
+  EXPECT_EQ(after, 0);
+  EXPECT_GT(r.stats[1].unfolded, 0);
+  // The bump side is untouched, and no detail grows.
+  for (Eigen::Index e = 0; e < r.hierarchy.details[0].size(); ++e) {
+    EXPECT_LE(std::abs(r.hierarchy.details[0](e)), std::abs(raw.hierarchy.details[0](e)));
+    if (raw.hierarchy.details[0](e) > 0.0) EXPECT_EQ(r.hierarchy.details[0](e), 0.05);
+  }
+  o.unfold_rounds = -1;
+  EXPECT_THROW(build_hierarchy(ev, sphere, target, o), InvalidInput);
+}
+
 }  // namespace
 }  // namespace headforge::subdiv

@@ -234,6 +234,45 @@ int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double rat
   return replaced;
 }
 
+/// Halves the details of the new vertices (rows ≥ nv of `next`) of every
+/// face F whose normal on `next` points against its normal on W, displaces
+/// them again, and repeats; the last round sets them to 0. Returns the
+/// number of details changed.
+int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX3d& N, int rounds, Eigen::VectorXd& d,
+                   RowMatX3d& next) {
+  const int nf = static_cast<int>(F.rows());
+  std::vector<char> changed(static_cast<size_t>(d.size()), 0);
+  std::vector<char> mark(static_cast<size_t>(d.size()), 0);
+  auto normal = [&](const RowMatX3d& V, int f) {
+    const Eigen::RowVector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    return Eigen::RowVector3d((b - a).cross(c - a));
+  };
+  for (int round = 0; round < rounds; ++round) {
+    std::fill(mark.begin(), mark.end(), 0);
+    bool any = false;
+    for (int f = 0; f < nf; ++f) {
+      if (normal(W, f).dot(normal(next, f)) >= 0.0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int r = F(f, k) - nv;
+        if (r >= 0 && d(r) != 0.0) {
+          mark[static_cast<size_t>(r)] = 1;
+          any = true;
+        }
+      }
+    }
+    if (!any) break;
+    const bool last = round + 1 == rounds;
+    for (Eigen::Index r = 0; r < d.size(); ++r) {
+      if (!mark[static_cast<size_t>(r)]) continue;
+      d(r) = last ? 0.0 : 0.5 * d(r);
+      changed[static_cast<size_t>(r)] = 1;
+      displace_row(W.data() + 3 * static_cast<size_t>(nv + r), d(r), N.data() + 3 * static_cast<size_t>(r),
+                   next.data() + 3 * static_cast<size_t>(nv + r));
+    }
+  }
+  return static_cast<int>(std::count(changed.begin(), changed.end(), 1));
+}
+
 }  // namespace
 
 HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh& control, const DetailTarget& target,
@@ -249,6 +288,7 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
     throw InvalidInput("hierarchy: max_detail_edge_ratio must be a finite number ≥ 0");
   if (!(options.detail_spike_ratio >= 0.0) || !std::isfinite(options.detail_spike_ratio))
     throw InvalidInput("hierarchy: detail_spike_ratio must be a finite number ≥ 0");
+  if (options.unfold_rounds < 0) throw InvalidInput("hierarchy: unfold_rounds must not be negative");
 
   HierarchyBuildResult res;
   Hierarchy& h = res.hierarchy;
@@ -330,6 +370,8 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
     for (int r = 0; r < ne; ++r)
       displace_row(W.data() + 3 * static_cast<size_t>(nv + r), d(r), N.data() + 3 * static_cast<size_t>(r),
                    next.data() + 3 * static_cast<size_t>(nv + r));
+    if (options.unfold_rounds > 0)
+      res.stats[i + 1].unfolded = unfold_details(ev.subdivider().faces(i + 1), nv, W, N, options.unfold_rounds, d, next);
     summarize(d, ok, res.stats[i + 1]);
     h.details.push_back(std::move(d));
     res.levels.push_back(std::move(next));

@@ -198,6 +198,13 @@ struct HierarchyOptions {
   /// replaced by that median: a lone spike is a normal line that reached a
   /// different surface than its neighbours'. 0 disables the filter.
   double detail_spike_ratio = 0.25;
+  /// Rounds of unfolding: a face of the new level whose normal turns by
+  /// more than 90° from the same face undisplaced is folded by its new
+  /// vertices' details (normal lines of neighbours that reached different
+  /// surfaces: lips against teeth, the two sides of an ear fold); those
+  /// details are halved, and the test repeated, up to this many rounds, the
+  /// last setting them to 0. 0 disables it.
+  int unfold_rounds = 4;
   Reporter* reporter = nullptr;                  ///< progress per level, or null
 };
 
@@ -207,6 +214,7 @@ struct LevelDetailStats {
   int measured = 0;      ///< of which the target gave an offset
   int rejected = 0;      ///< offsets longer than max_detail_edge_ratio × the split edge (set to 0)
   int despiked = 0;      ///< details replaced by their neighbours' median (detail_spike_ratio)
+  int unfolded = 0;      ///< details reduced because they folded the level (unfold_rounds)
   double mean_abs = 0.0; ///< mean |d| over the measured ones
   double max_abs = 0.0;  ///< max |d|
 };
