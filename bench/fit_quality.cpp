@@ -153,6 +153,9 @@ struct Context {
   std::vector<std::string> face_region;
 };
 
+/// --control-correspondence: the ICT points as the closest points on the
+/// control mesh (fit::ict_points), not on the fits' finest level.
+bool g_control_correspondence = false;
 /// --dump DIR: per run, the finest level and the far scan points (see dump_far_points).
 std::filesystem::path g_dump_dir;
 /// The simulated scan being fitted (source face and view of every point), for --dump.
@@ -791,6 +794,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-realistic") realistic = false;
     else if (a == "--json") json_path = next();
     else if (a == "--dump") g_dump_dir = next();
+    else if (a == "--control-correspondence") g_control_correspondence = true;
     else if (a == "--with-landmarks") with_landmarks = true;
     else if (a == "--noisy-landmarks") g_noisy_landmarks_mm = std::stod(next());
     else if (a == "--no-auto-landmarks") no_auto = true;
@@ -898,7 +902,7 @@ int main(int argc, char** argv) {
         return 1;
       }
     } else {
-      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--jaw-outline W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
+      std::cerr << "usage: fit_quality [--ict DIR] [--heads N] [--first-head K] [--points N] [--no-variants] [--no-realistic] [--json FILE] [--dump DIR] [--control-correspondence] [--with-landmarks] [--no-auto-landmarks] [--neutral] [--preset NAME] [--auto-landmark-groups W,W,W,W,W] [--detector-views Y:P,...] [--detector-lights R:U,...] [--detector-view-mean] [--detector-offsets FILE] [--jaw-outline W] [--noisy-landmarks SIGMA] [--set NAME=VALUE] [--scan-set NAME=VALUE]\n";
       return 1;
     }
   }
@@ -932,6 +936,14 @@ int main(int argc, char** argv) {
       ctx.model.boxes.erase(ctx.model.boxes.begin() + g_drop_box);
     const generic::IctHead neutral = generic::load_ict_head(ict);
     ctx.ict_points = fit::ict_points(head.control, neutral);
+    // The ICT points are read on the fits' finest level, so they are the
+    // ones defined on that level of the generic's own hierarchy on the
+    // neutral (fit::ict_points_on_level; --control-correspondence: the
+    // closest points on the control mesh). The covered set below is the
+    // control-level one either way, so the same vertices are counted.
+    const std::vector<fit::GenericPoint> level_points =
+        g_control_correspondence ? std::vector<fit::GenericPoint>{}
+                                 : fit::ict_points_on_level(head.control, neutral, std::max(0, fo.levels));
     const generic::LandmarkSet* set = head.annotations.find_landmark_set("multipie68");
     if (!set) throw InvalidInput("the generic head has no multipie68 landmark set");
     for (const std::string& n : set->landmarks) {
@@ -993,6 +1005,7 @@ int main(int argc, char** argv) {
       std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
                 << " of " << f.size() << " face vertices\n\n";
     }
+    if (!level_points.empty()) ctx.ict_points = level_points;
     const Context ict_ctx_heads = ict_template_heads ? ict_template_context(ctx, neutral.skin) : Context{};
     nlohmann::json out = {{"runs", nlohmann::json::array()}};
     std::vector<Measured> rows;

@@ -20,13 +20,15 @@ struct LocateArgs {
   int level = -1;
 };
 
-std::vector<fit::GenericPoint> load_points(const LocateArgs& a) {
+/// The points to read at `level`: the ICT correspondence is the one read
+/// off the generic's own hierarchy at that level (fit::ict_points_on_level).
+std::vector<fit::GenericPoint> load_points(const LocateArgs& a, int level) {
   if (a.points == "landmarks" || a.points == "ict") {
     const generic::GenericHead head =
         a.generic.empty() ? generic::load_generic_head() : generic::load_generic_head(a.generic);
     if (a.points == "landmarks") return fit::landmark_points(head.annotations);
     if (a.ict.empty()) throw InvalidInput("--points ict needs the ICT data folder (--ict DIR)");
-    return fit::ict_points(head.control, generic::load_ict_head(a.ict));
+    return fit::ict_points_on_level(head.control, generic::load_ict_head(a.ict), level);
   }
   return fit::read_generic_points(a.points);
 }
@@ -49,7 +51,7 @@ void register_locate_command(CLI::App& app, CliContext& ctx) {
     run_guarded(ctx, [&] {
       const std::filesystem::path dir(a->fit_dir);
       const std::filesystem::path hfh = dir / "hierarchy.hfh", control = dir / "control.ply";
-      const std::vector<fit::GenericPoint> points = load_points(*a);
+      std::vector<fit::GenericPoint> points;
       std::vector<fit::LocatedPoint> located;
       int level = 0;
       if (std::filesystem::is_regular_file(hfh)) {
@@ -58,6 +60,7 @@ void register_locate_command(CLI::App& app, CliContext& ctx) {
         if (level > h.levels())
           throw InvalidInput(hfh.string() + " has " + std::to_string(h.levels()) + " levels, level " +
                              std::to_string(level) + " was asked");
+        points = load_points(*a, level);
         try {
           located = fit::locate(h, points, level);
         } catch (const InvalidInput& e) {
@@ -65,6 +68,7 @@ void register_locate_command(CLI::App& app, CliContext& ctx) {
         }
       } else if (std::filesystem::is_regular_file(control)) {
         if (a->level > 0) throw InvalidInput(dir.string() + " has no hierarchy.hfh, only level 0 can be located");
+        points = load_points(*a, 0);
         const TriMesh m = io::read_mesh(control);
         try {
           located = fit::locate_on_control(m, points);

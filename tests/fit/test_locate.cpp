@@ -11,11 +11,14 @@
 #include <random>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
 #include "headforge/fit/locate.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/io/mesh_io.h"
+#include "headforge/generic/ict_source.h"
 #include "headforge/subdiv/hierarchy_io.h"
+#include "headforge/subdiv/surface_target.h"
 #include "helpers.h"
 
 namespace headforge::fit {
@@ -153,6 +156,70 @@ TEST(Locate, PointsLieOnTheLevelSurface) {
     EXPECT_GT(p.position.norm(), 1.0 - 0.01);
     EXPECT_LT(p.position.norm(), 1.05 + 0.01);
   }
+}
+
+// ascend_to_control inverts descend_to_level: random control points taken
+// down 1–4 levels and back land where they started (to rounding), and a
+// level point taken up and down again stays on its face.
+TEST(Locate, AscendInvertsDescend) {
+  const TriMesh ico = test::icosahedron();
+  const auto pts = random_points(ico, 500, 21);
+  for (int levels = 1; levels <= 4; ++levels) {
+    double worst = 0.0;
+    for (const GenericPoint& p : pts) {
+      const auto [lf, lb] = descend_to_level(p.face, p.bary, levels);
+      const auto [f, b] = ascend_to_control(lf, lb, levels);
+      EXPECT_EQ(f, p.face);
+      worst = std::max(worst, (b - p.bary).cwiseAbs().maxCoeff());
+      const auto [lf2, lb2] = descend_to_level(f, b, levels);
+      EXPECT_EQ(lf2, lf);
+      EXPECT_LT((lb2 - lb).cwiseAbs().maxCoeff(), 1e-9);
+    }
+    EXPECT_LT(worst, 1e-12) << levels << " levels";
+  }
+  EXPECT_THROW(ascend_to_control(-1, Eigen::Vector3d(1, 0, 0), 1), InvalidInput);
+}
+
+// The ICT correspondence read off the generic's own hierarchy on the ICT
+// neutral (ict_points_on_level) puts each ICT vertex, read back at the
+// finest level with locate(), onto the neutral's vertex to within the
+// distance of the vertex from that level's surface, which the control-level
+// correspondence (closest points on the flat control triangles) does not.
+TEST(Locate, IctPointsOnLevelLandOnTheNeutralVertices) {
+  HEADFORGE_REQUIRE_DATA(ict_dir, "ict");
+  const generic::GenericHead head = generic::load_generic_head();
+  const generic::IctHead ict = generic::load_ict_head(ict_dir);
+  const int levels = 2;
+  const std::vector<GenericPoint> flat = ict_points(head.control, ict);
+  const std::vector<GenericPoint> refined = ict_points_on_level(head.control, ict, levels);
+  ASSERT_EQ(refined.size(), static_cast<size_t>(ict.skin.num_vertices()));
+  // The same hierarchy the function builds, to read both back.
+  subdiv::SurfaceTarget::Options so;
+  so.max_distance = 0.02 * bounding_box(ict.skin.V).diagonal();
+  subdiv::HierarchyOptions ho;
+  ho.levels = levels;
+  const subdiv::Hierarchy h = subdiv::build_hierarchy(head.control, subdiv::SurfaceTarget(ict.skin, so), ho).hierarchy;
+  const auto on_flat = locate(h, flat), on_refined = locate(h, refined);
+  // Over the ICT face vertices the control mesh represents (within 2 mm of it).
+  const auto on_control = locate_on_control(head.control, flat);
+  double e_flat = 0.0, e_refined = 0.0;
+  int n = 0;
+  for (int i = 0; i < 9409; ++i) {
+    const Eigen::Vector3d t = ict.skin.V.row(i).transpose();
+    if ((on_control[static_cast<size_t>(i)].position - t).norm() > 2.0) continue;
+    e_flat += (on_flat[static_cast<size_t>(i)].position - t).norm();
+    e_refined += (on_refined[static_cast<size_t>(i)].position - t).norm();
+    ++n;
+  }
+  e_flat /= n;
+  e_refined /= n;
+  std::printf("ICT face vertices read at level %d of the generic on the neutral (%d vertices): flat %.3f mm, "
+              "refined %.3f mm\n", levels, n, e_flat, e_refined);
+  // Measured: flat 0.271 mm, refined 0.094 mm over 8,736 vertices (the rest
+  // is how far the ICT vertices lie from level 2's surface). Half the flat
+  // error fails if the points are not carried back to the right control
+  // triangles.
+  EXPECT_LT(e_refined, 0.5 * e_flat);
 }
 
 TEST(Locate, RejectsBadInput) {

@@ -7,7 +7,10 @@
 #include <sstream>
 
 #include "headforge/core/errors.h"
+#include "headforge/core/geometry.h"
+#include "headforge/core/mesh_index.h"
 #include "headforge/generic/annotate.h"
+#include "headforge/subdiv/surface_target.h"
 
 namespace headforge::fit {
 
@@ -56,6 +59,28 @@ std::pair<int, Eigen::Vector3d> descend_to_level(int face, const Eigen::Vector3d
     b = normalised_bary(c);
   }
   return {f, b};
+}
+
+std::pair<int, Eigen::Vector3d> ascend_to_control(int level_face, const Eigen::Vector3d& level_bary, int levels) {
+  if (level_face < 0 || levels < 0) throw InvalidInput("ascend_to_control: a negative face or level count");
+  Eigen::Vector3d c = normalised_bary(level_bary);
+  int f = level_face;
+  for (int l = 0; l < levels; ++l) {
+    const int k = f % 4;
+    Eigen::Vector3d b;
+    if (k < 3) {
+      // Corner child (v_k, m_k, m_{k+2}): the inverse of descend_to_level's map.
+      b[k] = 0.5 * (c[0] + 1.0);
+      b[(k + 1) % 3] = 0.5 * c[1];
+      b[(k + 2) % 3] = 0.5 * c[2];
+    } else {
+      // Middle child (m_0, m_1, m_2).
+      b = Eigen::Vector3d(0.5 * (1.0 - c[1]), 0.5 * (1.0 - c[2]), 0.5 * (1.0 - c[0]));
+    }
+    c = normalised_bary(b);
+    f /= 4;
+  }
+  return {f, c};
 }
 
 std::vector<LocatedPoint> locate(const subdiv::Hierarchy& h, const std::vector<GenericPoint>& points, int level) {
@@ -107,6 +132,30 @@ std::vector<GenericPoint> ict_points(const TriMesh& control, const generic::IctH
   const std::vector<generic::SurfacePoint> sp = generic::ict_correspondence(control, ict);
   std::vector<GenericPoint> out(sp.size());
   for (size_t i = 0; i < sp.size(); ++i) out[i] = {"ict" + std::to_string(i), sp[i].face, sp[i].bary};
+  return out;
+}
+
+std::vector<GenericPoint> ict_points_on_level(const TriMesh& control, const generic::IctHead& ict, int levels) {
+  if (levels < 0) throw InvalidInput("ict_points_on_level: levels must not be negative");
+  if (levels == 0) return ict_points(control, ict);
+  const TriMesh& skin = ict.skin;
+  subdiv::SurfaceTarget::Options so;
+  so.max_distance = 0.02 * bounding_box(skin.V).diagonal();  // FitOptions::detail_max_distance
+  const subdiv::SurfaceTarget target(skin, so);
+  subdiv::HierarchyOptions ho;
+  ho.levels = levels;
+  const subdiv::HierarchyBuildResult h = subdiv::build_hierarchy(control, target, ho);
+  TriMesh finest;
+  finest.V = h.levels.back();
+  finest.F = h.faces;
+  const MeshIndex index(finest);
+  const ClosestPoints cp = index.closest_points(skin.V);
+  std::vector<GenericPoint> out(static_cast<size_t>(skin.num_vertices()));
+  for (int i = 0; i < skin.num_vertices(); ++i) {
+    if (cp.face[i] < 0) throw ProcessingError("ict_points_on_level: no closest point for an ICT vertex");
+    const auto [f, b] = ascend_to_control(cp.face[i], cp.bary.row(i).transpose(), levels);
+    out[static_cast<size_t>(i)] = {"ict" + std::to_string(i), f, b};
+  }
   return out;
 }
 

@@ -46,6 +46,11 @@ struct LocatedPoint {
 /// renormalised first).
 std::pair<int, Eigen::Vector3d> descend_to_level(int face, const Eigen::Vector3d& bary, int levels);
 
+/// The inverse: the control face and barycentrics of a point given on a
+/// face of level `levels` (the piecewise-linear map between the control
+/// triangles and their 4^levels children that descend_to_level follows).
+std::pair<int, Eigen::Vector3d> ascend_to_control(int level_face, const Eigen::Vector3d& level_bary, int levels);
+
 /// The points on level `level` (0..L; −1: the finest) of a hierarchy.
 /// Throws InvalidInput for a level out of range or a face that is not a
 /// control face.
@@ -62,6 +67,16 @@ std::vector<GenericPoint> landmark_points(const generic::Annotations& annotation
 /// every ICT skin vertex i the closest point of the control mesh to the ICT
 /// neutral's vertex i, named "ict<i>".
 std::vector<GenericPoint> ict_points(const TriMesh& control, const generic::IctHead& ict_neutral);
+
+/// The same read off the control mesh's own displaced hierarchy on the ICT
+/// neutral skin (`levels` levels, details from the skin's triangles as a
+/// fit's; the control vertices not displaced, as in a fit of a point
+/// cloud): for every ICT vertex the closest point of the finest level,
+/// carried back to the control mesh. Where the flat control triangles lie
+/// off the skin, the closest point on them and the point the hierarchy
+/// puts on the skin differ along the surface; this one is where a fit's
+/// finest level, read with locate(), puts the vertex on the neutral.
+std::vector<GenericPoint> ict_points_on_level(const TriMesh& control, const generic::IctHead& ict_neutral, int levels);
 
 /// Reads points JSON: {"points": [{"name": "…", "face": f, "bary": [b0, b1,
 /// b2]}, …]} ("name" optional). Throws IoError / InvalidInput naming the file.
