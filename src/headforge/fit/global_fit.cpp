@@ -83,8 +83,10 @@ void validate(const TriMesh& mesh, const PointCloud& scan, const GlobalFitOption
   if (o.mesh_to_scan_neighbours < 1) throw InvalidInput("the mesh-to-scan term needs at least one neighbour");
   for (const SurfaceTarget& l : o.landmarks)
     if (l.face < 0 || l.face >= mesh.num_faces() || !l.bary.allFinite() || !l.target.allFinite() ||
-        !(l.weight >= 0.0) || !(l.anchor >= 0.0) || !l.along.allFinite())
-      throw InvalidInput("a landmark constraint names a face out of range or has non-finite coordinates");
+        !(l.weight >= 0.0) || !(l.anchor >= 0.0) || !l.along.allFinite() ||
+        !(l.along.squaredNorm() == 0.0 || l.along.norm() > 1e-12))
+      throw InvalidInput("a landmark constraint names a face out of range, has non-finite coordinates or a "
+                         "direction too short to normalise");
 }
 
 }  // namespace

@@ -67,7 +67,9 @@
 //                  of a lip or ear), and beyond the outlier cut-off;
 //   E_landmark   = ω Σ_l |Σ_k b_lk v_{F(f_l,k)} − x_l|², landmarks given on
 //                  the mesh (triangle, barycentrics) pulled to target
-//                  positions x_l (user-picked or detected).
+//                  positions x_l (user-picked or detected); a landmark
+//                  with a direction a_l (SurfaceTarget::along) counts
+//                  (a_l · (Σ_k b_lk v_{F(f_l,k)} − x_l))² only.
 //
 // Robustness: a point's weight is 1 up to the Huber scale τ and τ/d beyond
 // (d its distance to the surface); points farther than the outlier cut-off
