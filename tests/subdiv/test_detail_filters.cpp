@@ -73,6 +73,44 @@ TEST(DetailFilters, LoneSpikeIsReplacedByTheNeighboursMedian) {
   EXPECT_EQ(build_hierarchy(ev, g, target, o).stats[1].despiked, 0);
 }
 
+// Data only within r of `at` (offset h), none elsewhere: a stray point in a
+// hole of the scan.
+class IslandTarget : public DetailTarget {
+ public:
+  IslandTarget(Eigen::Vector3d at, double r, double h) : at_(at), r_(r), h_(h) {}
+  std::optional<double> offset(const Eigen::Vector3d& p, const Eigen::Vector3d&) const override {
+    if ((p - at_).norm() < r_) return h_;
+    return std::nullopt;
+  }
+
+ private:
+  Eigen::Vector3d at_;
+  double r_, h_;
+};
+
+TEST(DetailFilters, LoneMeasurementAmidNoDataIsDropped) {
+  const TriMesh g = test::grid(9);
+  HierarchyEvaluator ev(g.F, g.num_vertices(), 1);
+  // One new vertex, (0.5625, 0.5), has data (0.01, a fifth of the length
+  // bound); none of its neighbours does. Alone it would raise a pyramid.
+  const IslandTarget target(Eigen::Vector3d(0.5625, 0.5, 0.0), 1e-3, 0.01);
+  HierarchyOptions o;
+  o.levels = 1;
+  o.detail_spike_ratio = 0.0;
+  EXPECT_NEAR(build_hierarchy(ev, g, target, o).hierarchy.details[0].cwiseAbs().maxCoeff(), 0.01, 1e-12);
+  o.detail_spike_ratio = HierarchyOptions{}.detail_spike_ratio;
+  const HierarchyBuildResult r = build_hierarchy(ev, g, target, o);
+  EXPECT_EQ(r.stats[1].isolated, 1);
+  EXPECT_EQ(r.stats[1].measured, 0);
+  EXPECT_EQ(r.hierarchy.details[0].cwiseAbs().maxCoeff(), 0.0);
+  // Data over the half x < 0.5 (a hole's straight edge): every measured
+  // vertex there has measured neighbours, so none is dropped.
+  const IslandTarget half(Eigen::Vector3d(-10.0, 0.5, 0.0), 10.5, 0.01);
+  const HierarchyBuildResult rh = build_hierarchy(ev, g, half, o);
+  EXPECT_EQ(rh.stats[1].isolated, 0);
+  EXPECT_GT(rh.stats[1].measured, 50);
+}
+
 TEST(DetailFilters, OffsetsLongerThanTheRatioOfTheSplitEdgeAreRejected) {
   const TriMesh g = test::grid(9);
   HierarchyEvaluator ev(g.F, g.num_vertices(), 1);

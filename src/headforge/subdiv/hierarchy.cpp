@@ -202,7 +202,7 @@ namespace {
 // The new vertices of level i+1 that share a face with edge e's new vertex
 // come from the other edges of e's (one or two) faces at level i.
 int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double ratio, Eigen::VectorXd& d,
-                         std::vector<char>& ok) {
+                         std::vector<char>& ok, int* isolated) {
   const int ne = t.num_edges();
   std::vector<std::array<int, 4>> nb(static_cast<size_t>(ne));
   std::vector<int> count(static_cast<size_t>(ne), 0);
@@ -221,6 +221,14 @@ int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double rat
     int m = 0;
     for (int j = 0; j < count[e]; ++j)
       if (was_ok[nb[e][j]]) v[m++] = measured(nb[e][j]);
+    if (m < 2 && count[e] >= 3) {
+      // A lone measurement amid vertices without data (a stray point in a
+      // hole of the scan): no data either.
+      d(e) = 0.0;
+      ok[e] = 0;
+      ++*isolated;
+      continue;
+    }
     if (m < 3) continue;
     for (int a = 1; a < m; ++a)  // insertion sort of at most 4 values
       for (int b = a; b > 0 && v[b - 1] > v[b]; --b) std::swap(v[b - 1], v[b]);
@@ -364,7 +372,7 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
       res.stats[i + 1].rejected = rejected;
     }
     if (options.detail_spike_ratio > 0.0) res.stats[i + 1].despiked = remove_detail_spikes(
-        ev.subdivider().topology(i), res.levels.back(), options.detail_spike_ratio, d, ok);
+        ev.subdivider().topology(i), res.levels.back(), options.detail_spike_ratio, d, ok, &res.stats[i + 1].isolated);
     RowMatX3d next = W;
 #pragma omp parallel for schedule(static) if (ne > 20000)
     for (int r = 0; r < ne; ++r)

@@ -196,7 +196,10 @@ struct HierarchyOptions {
   /// same level (the new vertices of the other edges of its two parent
   /// faces) by more than this multiple of its split edge's length is
   /// replaced by that median: a lone spike is a normal line that reached a
-  /// different surface than its neighbours'. 0 disables the filter.
+  /// different surface than its neighbours'. A detail measured where fewer
+  /// than 2 of those neighbours have data (a stray point in a hole of the
+  /// scan, which would raise a lone pyramid) counts as no data. 0 disables
+  /// the filter.
   double detail_spike_ratio = 0.25;
   /// Rounds of unfolding: a face of the new level whose normal turns by
   /// more than 90° from the same face undisplaced is folded by its new
@@ -214,6 +217,7 @@ struct LevelDetailStats {
   int measured = 0;      ///< of which the target gave an offset
   int rejected = 0;      ///< offsets longer than max_detail_edge_ratio × the split edge (set to 0)
   int despiked = 0;      ///< details replaced by their neighbours' median (detail_spike_ratio)
+  int isolated = 0;      ///< lone measurements amid no data, set to 0 (detail_spike_ratio)
   int unfolded = 0;      ///< details reduced because they folded the level (unfold_rounds)
   double mean_abs = 0.0; ///< mean |d| over the measured ones
   double max_abs = 0.0;  ///< max |d|
