@@ -133,7 +133,10 @@ struct Measured {
 
 struct Context {
   fit::FitModel model;
-  std::vector<fit::GenericPoint> ict_points;  // ICT skin correspondence
+  std::vector<fit::GenericPoint> ict_points;  // ICT skin correspondence (on the control mesh)
+  /// The same defined on the fits' finest level (fit::ict_points_on_level),
+  /// read there; empty: ict_points everywhere.
+  std::vector<fit::GenericPoint> ict_level_points;
   std::vector<fit::GenericPoint> lm_points;   // 68 Multi-PIE landmarks
   std::vector<int> lm_ict;                    // their ICT vertices
   /// ICT vertices whose correspondence point on the generic control mesh lies
@@ -330,7 +333,7 @@ struct PeerTemplateSettings {
   // boxes' maps farther over the forehead and cheeks, face median 0.22 ->
   // 0.20 mm. --set ict_falloff=F.
   double falloff = 4.0 / 30.0;
-  // Global fitting's final membrane weight: 0.1 instead of the asset's 0.02
+  // Global fitting's final membrane weight: 0.1 instead of the asset's 0.04 (0.02 when it was chosen)
   // (0.05-0.4 give the same: face median 0.20 -> 0.19 mm). --set
   // ict_membrane=K.
   double membrane = 0.1;
@@ -485,7 +488,7 @@ Measured fit_and_measure(const Context& ctx, const std::string& name, const Poin
   std::vector<fit::LocatedPoint> ict, lm;
   TriMesh finest;
   if (h.levels() > 0) {
-    ict = fit::locate(h, ctx.ict_points);
+    ict = fit::locate(h, ctx.ict_level_points.empty() ? ctx.ict_points : ctx.ict_level_points);
     lm = fit::locate(h, ctx.lm_points);
     finest = subdiv::hierarchy_level_mesh(h, h.levels());
   } else {
@@ -936,11 +939,12 @@ int main(int argc, char** argv) {
       ctx.model.boxes.erase(ctx.model.boxes.begin() + g_drop_box);
     const generic::IctHead neutral = generic::load_ict_head(ict);
     ctx.ict_points = fit::ict_points(head.control, neutral);
-    // The ICT points are read on the fits' finest level, so they are the
-    // ones defined on that level of the generic's own hierarchy on the
-    // neutral (fit::ict_points_on_level; --control-correspondence: the
-    // closest points on the control mesh). The covered set below is the
-    // control-level one either way, so the same vertices are counted.
+    // The ICT points read on the fits' finest level are the ones defined on
+    // that level of the generic's own hierarchy on the neutral
+    // (fit::ict_points_on_level; --control-correspondence: the closest
+    // points on the control mesh there too); the control-level rows (the
+    // stages before the hierarchy) read the control-mesh ones. The covered
+    // set below is the control-level one either way.
     const std::vector<fit::GenericPoint> level_points =
         g_control_correspondence ? std::vector<fit::GenericPoint>{}
                                  : fit::ict_points_on_level(head.control, neutral, std::max(0, fo.levels));
@@ -1005,7 +1009,7 @@ int main(int argc, char** argv) {
       std::cout << "covered (within " << fmt(kCoveredMm, 1) << " mm): " << nc << " of " << s.size() << " skin, " << nfc
                 << " of " << f.size() << " face vertices\n\n";
     }
-    if (!level_points.empty()) ctx.ict_points = level_points;
+    ctx.ict_level_points = level_points;
     const Context ict_ctx_heads = ict_template_heads ? ict_template_context(ctx, neutral.skin) : Context{};
     nlohmann::json out = {{"runs", nlohmann::json::array()}};
     std::vector<Measured> rows;

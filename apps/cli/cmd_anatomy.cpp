@@ -396,7 +396,9 @@ void register_anatomy_command(CLI::App& app, CliContext& ctx) {
                      {"vertices_shrunk", r.prisms.vertices_shrunk},
                      {"max_thickness_change_mm", r.prisms.max_thickness_change},
                      {"mean_thickness_change_mm", r.prisms.mean_thickness_change},
-                     {"max_direction_change_degrees", r.prisms.max_direction_change_degrees}};
+                     {"max_direction_change_degrees", r.prisms.max_direction_change_degrees},
+                     {"min_thickness_mm", r.prisms.min_thickness},
+                     {"vertices_thinned_below_a_tenth", r.prisms.thinned_below_tenth}};
       nlohmann::json steps = nlohmann::json::array();
       for (const auto& [name, s] : r.seconds) steps.push_back({{"step", name}, {"seconds", s}});
       j["seconds"] = steps;

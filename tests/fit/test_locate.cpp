@@ -13,6 +13,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
+#include "headforge/fit/fit_scan.h"
 #include "headforge/fit/locate.h"
 #include "headforge/generic/generic_head.h"
 #include "headforge/io/mesh_io.h"
@@ -163,7 +164,14 @@ TEST(Locate, PointsLieOnTheLevelSurface) {
 // level point taken up and down again stays on its face.
 TEST(Locate, AscendInvertsDescend) {
   const TriMesh ico = test::icosahedron();
-  const auto pts = random_points(ico, 500, 21);
+  std::vector<GenericPoint> pts = random_points(ico, 500, 21);
+  // Corners, edge midpoints and points on edges, where closest points often
+  // land (the descent's b_k = 1/2 case included).
+  for (int f = 0; f < ico.num_faces(); ++f)
+    for (const Eigen::Vector3d& b : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.5, 0.5, 0),
+                                     Eigen::Vector3d(0, 0.5, 0.5), Eigen::Vector3d(0.25, 0, 0.75),
+                                     Eigen::Vector3d(0.5, 0.25, 0.25)})
+      pts.push_back({"e", f, b});
   for (int levels = 1; levels <= 4; ++levels) {
     double worst = 0.0;
     for (const GenericPoint& p : pts) {
@@ -195,7 +203,7 @@ TEST(Locate, IctPointsOnLevelLandOnTheNeutralVertices) {
   ASSERT_EQ(refined.size(), static_cast<size_t>(ict.skin.num_vertices()));
   // The same hierarchy the function builds, to read both back.
   subdiv::SurfaceTarget::Options so;
-  so.max_distance = 0.02 * bounding_box(ict.skin.V).diagonal();
+  so.max_distance = FitOptions{}.detail_max_distance * bounding_box(ict.skin.V).diagonal();
   subdiv::HierarchyOptions ho;
   ho.levels = levels;
   const subdiv::Hierarchy h = subdiv::build_hierarchy(head.control, subdiv::SurfaceTarget(ict.skin, so), ho).hierarchy;
@@ -204,7 +212,8 @@ TEST(Locate, IctPointsOnLevelLandOnTheNeutralVertices) {
   const auto on_control = locate_on_control(head.control, flat);
   double e_flat = 0.0, e_refined = 0.0;
   int n = 0;
-  for (int i = 0; i < 9409; ++i) {
+  constexpr int kIctFaceVertices = 9409;  // the ICT face part, vertices 0..9408
+  for (int i = 0; i < kIctFaceVertices; ++i) {
     const Eigen::Vector3d t = ict.skin.V.row(i).transpose();
     if ((on_control[static_cast<size_t>(i)].position - t).norm() > 2.0) continue;
     e_flat += (on_flat[static_cast<size_t>(i)].position - t).norm();

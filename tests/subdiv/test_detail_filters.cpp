@@ -192,10 +192,13 @@ TEST(DetailFilters, DetailsThatFoldTheLevelAreReduced) {
   EXPECT_GT(before, 50);
   EXPECT_EQ(after, 0);
   EXPECT_GT(r.stats[1].unfolded, 0);
+  EXPECT_EQ(r.stats[1].folded_after, after);
   // The bump side is untouched, and no detail grows.
   for (Eigen::Index e = 0; e < r.hierarchy.details[0].size(); ++e) {
     EXPECT_LE(std::abs(r.hierarchy.details[0](e)), std::abs(raw.hierarchy.details[0](e)));
-    if (raw.hierarchy.details[0](e) > 0.0) EXPECT_EQ(r.hierarchy.details[0](e), 0.05);
+    if (raw.hierarchy.details[0](e) > 0.0) {
+      EXPECT_EQ(r.hierarchy.details[0](e), 0.05);
+    }
   }
   o.unfold_rounds = -1;
   EXPECT_THROW(build_hierarchy(ev, sphere, target, o), InvalidInput);

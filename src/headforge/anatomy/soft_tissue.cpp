@@ -138,6 +138,8 @@ PrismRepairResult build_prisms(const TriMesh& face, const Eigen::VectorXd& thick
     for (char c : shrunk) r.vertices_shrunk += c ? 1 : 0;
   }
   r.inverted_after = static_cast<int>(inverted.size());
+  r.min_thickness = n ? r.thickness.minCoeff() : 0.0;
+  for (int v = 0; v < n; ++v) r.thinned_below_tenth += r.thickness[v] < 0.1 * thickness[v] ? 1 : 0;
   double change_sum = 0;
   for (int v = 0; v < n; ++v) {
     if (!changed[v]) continue;

@@ -88,6 +88,11 @@ struct PrismRepairResult {
   /// Largest and mean change of a changed vertex's thickness (mesh units),
   /// largest change of a direction (degrees).
   double max_thickness_change = 0, mean_thickness_change = 0, max_direction_change_degrees = 0;
+  /// The thinnest vertex after repair (mesh units), and the vertices left
+  /// with less than a tenth of their measured thickness (the last resort
+  /// shrinks a corner by `shrink` per round, to almost nothing over many).
+  double min_thickness = 0;
+  int thinned_below_tenth = 0;
 };
 
 /// Builds the wedges and repairs inverted ones (see the file comment).

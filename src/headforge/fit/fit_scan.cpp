@@ -401,19 +401,23 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
   if (options.levels > 0) {
     t = Clock::now();
     std::unique_ptr<subdiv::DetailTarget> target;
+    // A mesh scan's details come from its own triangles, without those the
+    // clipping planes cut away (the bust below the neck, which global
+    // fitting leaves out too): the normal lines of the neck's open edge
+    // would otherwise reach it and fold the edge out onto it. When the
+    // planes keep no whole triangle, the kept points serve as for a cloud.
+    std::vector<int> kept_faces;
     if (options.scan_faces.rows() > 0) {
-      // The scan's own triangles: details from the surface itself, without
-      // those the clipping planes cut away (the bust below the neck, which
-      // global fitting leaves out too): the normal lines of the neck's open
-      // edge would otherwise reach it and fold the edge out onto it.
       std::vector<char> kept_point(static_cast<size_t>(scan.size()), 0);
       for (int r : kept_rows) kept_point[static_cast<size_t>(r)] = 1;
-      std::vector<int> kept_faces;
       for (Eigen::Index f = 0; f < options.scan_faces.rows(); ++f)
         if (kept_point[options.scan_faces(f, 0)] && kept_point[options.scan_faces(f, 1)] &&
             kept_point[options.scan_faces(f, 2)])
           kept_faces.push_back(static_cast<int>(f));
-      if (kept_faces.empty()) throw ProcessingError("the clipping planes keep no triangle of the scan");
+      if (kept_faces.empty())
+        result.warnings.push_back("the clipping planes keep no whole triangle of the scan: details from its points");
+    }
+    if (!kept_faces.empty()) {
       TriMesh surface;
       surface.V = scan.P;
       surface.F.resize(static_cast<Eigen::Index>(kept_faces.size()), 3);
@@ -447,10 +451,11 @@ FitResult fit_scan(const FitModel& model, const PointCloud& scan, const FitOptio
     // otherwise they stay at the global fit's residual distance while every
     // newer vertex lands on the surface, and the finest level shows a pit or
     // bump at each of them.
-    ho.level0_details = options.control_details.value_or(options.scan_faces.rows() > 0);
+    ho.level0_details = options.control_details.value_or(!kept_faces.empty());
     ho.reporter = options.reporter;
     ho.max_detail_edge_ratio = options.detail_edge_ratio;
     ho.detail_spike_ratio = options.detail_spike_ratio;
+    ho.unfold_rounds = options.detail_unfold_rounds;
     result.hierarchy = subdiv::build_hierarchy(current, *target, ho);
     // The build already holds the finest level: no second evaluation of the hierarchy.
     TriMesh finest;

@@ -157,10 +157,11 @@ struct FitOptions {
   /// diagonal, cylinder radius as a multiple of the median point spacing.
   double detail_max_distance = 0.02;
   double detail_radius_spacings = 1.5;
-  /// The hierarchy's detail filters (subdiv::HierarchyOptions::max_detail_edge_ratio
-  /// and detail_spike_ratio).
+  /// The hierarchy's detail filters (subdiv::HierarchyOptions::max_detail_edge_ratio,
+  /// detail_spike_ratio and unfold_rounds).
   double detail_edge_ratio = 0.5;
   double detail_spike_ratio = 0.25;
+  int detail_unfold_rounds = 4;
   /// Triangles over the scan's points when the scan is a mesh (e.g. read
   /// with io::read_geometry): the hierarchy's details then come from the
   /// surface itself (subdiv/surface_target.h: ray along each normal line)

@@ -56,12 +56,12 @@ LandmarkSource facial_landmark_source(std::shared_ptr<const detect::FaceLandmark
       // polyline's tangent in the picture (central difference, one-sided at
       // the ends); its position's depth does not matter then.
       const detect::FaceCamera& cam = r.camera;
-      constexpr int kJaw = 17;
-      for (int k = 0; k < kJaw && k < static_cast<int>(r.landmarks.size()); ++k) {
+      const int jaw = std::min<int>(17, static_cast<int>(r.landmarks.size()));
+      for (int k = 0; k < jaw; ++k) {
         const detect::FaceLandmark& l = r.landmarks[static_cast<size_t>(k)];
         if (l.group != detect::LandmarkGroup::Jaw || l.weight > 0.0) continue;
         const Eigen::Vector2d a = r.landmarks[static_cast<size_t>(std::max(0, k - 1))].pixel;
-        const Eigen::Vector2d b = r.landmarks[static_cast<size_t>(std::min(kJaw - 1, k + 1))].pixel;
+        const Eigen::Vector2d b = r.landmarks[static_cast<size_t>(std::min(jaw - 1, k + 1))].pixel;
         const Eigen::Vector3d t = (b.x() - a.x()) * cam.right - (b.y() - a.y()) * cam.up;  // pixel y points down
         if (!(t.norm() > 0.0) || !t.allFinite()) continue;
         // Any depth will do: the direction lies in the picture plane.

@@ -9,6 +9,7 @@
 #include "headforge/core/errors.h"
 #include "headforge/core/geometry.h"
 #include "headforge/core/mesh_index.h"
+#include "headforge/fit/fit_scan.h"
 #include "headforge/generic/annotate.h"
 #include "headforge/subdiv/surface_target.h"
 
@@ -140,7 +141,7 @@ std::vector<GenericPoint> ict_points_on_level(const TriMesh& control, const gene
   if (levels == 0) return ict_points(control, ict);
   const TriMesh& skin = ict.skin;
   subdiv::SurfaceTarget::Options so;
-  so.max_distance = 0.02 * bounding_box(skin.V).diagonal();  // FitOptions::detail_max_distance
+  so.max_distance = FitOptions{}.detail_max_distance * bounding_box(skin.V).diagonal();
   const subdiv::SurfaceTarget target(skin, so);
   subdiv::HierarchyOptions ho;
   ho.levels = levels;

@@ -245,9 +245,10 @@ int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double rat
 /// Halves the details of the new vertices (rows ≥ nv of `next`) of every
 /// face F whose normal on `next` points against its normal on W, displaces
 /// them again, and repeats; the last round sets them to 0. Returns the
-/// number of details changed.
+/// number of details changed; `folded_after` the faces still folded (zeroing
+/// a detail can fold a neighbouring face).
 int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX3d& N, int rounds, Eigen::VectorXd& d,
-                   RowMatX3d& next) {
+                   RowMatX3d& next, int& folded_after) {
   const int nf = static_cast<int>(F.rows());
   std::vector<char> changed(static_cast<size_t>(d.size()), 0);
   std::vector<char> mark(static_cast<size_t>(d.size()), 0);
@@ -278,6 +279,8 @@ int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX
                    next.data() + 3 * static_cast<size_t>(nv + r));
     }
   }
+  folded_after = 0;
+  for (int f = 0; f < nf; ++f) folded_after += normal(W, f).dot(normal(next, f)) < 0.0;
   return static_cast<int>(std::count(changed.begin(), changed.end(), 1));
 }
 
@@ -379,7 +382,8 @@ HierarchyBuildResult build_hierarchy(const HierarchyEvaluator& ev, const TriMesh
       displace_row(W.data() + 3 * static_cast<size_t>(nv + r), d(r), N.data() + 3 * static_cast<size_t>(r),
                    next.data() + 3 * static_cast<size_t>(nv + r));
     if (options.unfold_rounds > 0)
-      res.stats[i + 1].unfolded = unfold_details(ev.subdivider().faces(i + 1), nv, W, N, options.unfold_rounds, d, next);
+      res.stats[i + 1].unfolded = unfold_details(ev.subdivider().faces(i + 1), nv, W, N, options.unfold_rounds, d, next,
+                                                 res.stats[i + 1].folded_after);
     summarize(d, ok, res.stats[i + 1]);
     h.details.push_back(std::move(d));
     res.levels.push_back(std::move(next));

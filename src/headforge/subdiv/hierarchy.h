@@ -219,6 +219,7 @@ struct LevelDetailStats {
   int despiked = 0;      ///< details replaced by their neighbours' median (detail_spike_ratio)
   int isolated = 0;      ///< lone measurements amid no data, set to 0 (detail_spike_ratio)
   int unfolded = 0;      ///< details reduced because they folded the level (unfold_rounds)
+  int folded_after = 0;  ///< faces of the level still turned over after the unfolding
   double mean_abs = 0.0; ///< mean |d| over the measured ones
   double max_abs = 0.0;  ///< max |d|
 };
