@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cli_common.h"
+#include "detail_stats_json.h"
 #include "headforge/core/errors.h"
 #include "headforge/fit/found_landmarks.h"
 #include "headforge/fit/generic_model.h"
@@ -132,6 +133,7 @@ void run_fit_to_folder(CliContext& ctx, const FitRunArgs& a) {
                         {"forward", {fwd.x(), fwd.y(), fwd.z()}},
                         {"xor_score", r.initial.xor_score}}},
                       {"levels", r.hierarchy.hierarchy.levels()},
+                      {"detail_levels", detail_levels_json(r.hierarchy.stats, r.hierarchy.hierarchy.d0.size() > 0)},
                       {"seconds", r.seconds},
                       {"warnings", r.warnings}};
   // The generic → scan map of the initial alignment, 3×4 row-major.

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "cli_common.h"
+#include "detail_stats_json.h"
 #include "headforge/core/errors.h"
 #include "headforge/core/point_index.h"
 #include "headforge/io/file_util.h"
@@ -137,17 +138,13 @@ void register_build(CLI::App& parent, CliContext& ctx) {
       std::ostringstream s;
       s << "hierarchy of " << io::display_name(a->control) << " on " << io::display_name(a->points) << " ("
         << cloud.size() << " points; max distance " << po.max_distance << ", radius " << po.radius << ")\n";
-      nlohmann::json levels = nlohmann::json::array();
+      const nlohmann::json levels = detail_levels_json(r.stats, a->level0);
       for (size_t i = 0; i < r.stats.size(); ++i) {
         const auto& st = r.stats[i];
         if (i == 0 && !a->level0) continue;
-        s << "  level " << i << ": " << st.vertices << " details, " << st.measured << " measured, mean |d| "
-          << st.mean_abs << ", max |d| " << st.max_abs << "\n";
-        levels.push_back({{"level", i},
-                          {"details", st.vertices},
-                          {"measured", st.measured},
-                          {"mean_abs", st.mean_abs},
-                          {"max_abs", st.max_abs}});
+        s << "  level " << i << ": " << st.vertices << " details, " << st.measured << " measured (" << st.rejected
+          << " too long, " << st.despiked << " spikes, " << st.isolated << " isolated, " << st.unfolded
+          << " unfolded), mean |d| " << st.mean_abs << ", max |d| " << st.max_abs << "\n";
       }
       if (!a->output.empty()) s << "  wrote " << io::display_name(a->output) << "\n";
       if (!a->export_mesh.empty()) s << "  wrote level " << level << " to " << io::display_name(a->export_mesh) << "\n";

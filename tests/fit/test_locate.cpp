@@ -274,6 +274,36 @@ TEST(LocateCli, AgreesWithTheLibrary) {
             2);
 }
 
+// `locate --points ict` defines the ICT points on the level it reads
+// (fit::ict_points_on_level): on the generic's own hierarchy on the ICT
+// neutral the CLI gives the library's positions.
+TEST(LocateCli, IctPointsOnTheLevelRead) {
+  HEADFORGE_REQUIRE_DATA(ict_dir, "ict");
+  const generic::GenericHead head = generic::load_generic_head();
+  const generic::IctHead ict = generic::load_ict_head(ict_dir);
+  subdiv::SurfaceTarget::Options so;
+  so.max_distance = FitOptions{}.detail_max_distance * bounding_box(ict.skin.V).diagonal();
+  subdiv::HierarchyOptions ho;
+  ho.levels = 2;
+  const subdiv::Hierarchy h = subdiv::build_hierarchy(head.control, subdiv::SurfaceTarget(ict.skin, so), ho).hierarchy;
+  test::TempDir dir;
+  subdiv::write_hierarchy(h, dir / "hierarchy.hfh");
+  const auto run = test::run_cli("locate " + dir.path().string() + " --points ict --ict " + ict_dir.string() + " -o " +
+                                 (dir / "out.json").string() + " --level 1");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(dir / "out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const auto lib = locate(h, ict_points_on_level(head.control, ict, 1), 1);
+  ASSERT_EQ(j["points"].size(), lib.size());
+  double worst = 0.0;
+  for (size_t i = 0; i < lib.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      worst = std::max(worst, std::abs(j["points"][i]["position"][k].get<double>() - lib[i].position[k]));
+  EXPECT_LT(worst, 1e-9);  // the JSON's number formatting
+  // Without the ICT folder: bad input.
+  EXPECT_EQ(test::run_cli("locate " + dir.path().string() + " --points ict -o " + (dir / "o.json").string()).exit_code, 2);
+}
+
 TEST(LocateCli, LandmarksOnTheUnfittedGenericHead) {
   // A "fit" that is the generic control mesh itself: every landmark comes
   // back at its annotated position.

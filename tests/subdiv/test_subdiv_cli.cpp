@@ -1,6 +1,10 @@
 // headforge subdivide and headforge hierarchy build/export, end to end on
 // small synthetic files: outputs, exit codes, error messages.
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <fstream>
 #include <random>
 #include <string>
 
@@ -65,6 +69,19 @@ TEST(SubdivCli, HierarchyBuildAndExport) {
   const TriMesh l2 = io::read_mesh(dir / "l2.ply");
   const Eigen::VectorXd r = l2.V.rowwise().norm();
   EXPECT_LT((r.array() - 1.0).abs().maxCoeff(), 0.01) << b.output;  // on the scanned sphere
+  {
+    // The JSON carries each level's filter counts; on a clean sphere no
+    // detail folds its level.
+    std::ifstream in(dir / "h.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    ASSERT_TRUE(j.contains("levels")) << j.dump();
+    ASSERT_EQ(j["levels"].size(), 3u);  // with --level0
+    for (const auto& l : j["levels"]) {
+      for (const char* key : {"measured", "rejected_too_long", "despiked", "isolated", "unfolded", "folded_after"})
+        EXPECT_TRUE(l.contains(key)) << key;
+      EXPECT_EQ(l["folded_after"].get<int>(), 0);
+    }
+  }
 
   // Export every level, and rebuild on a moved control mesh.
   const RunResult e = run_cli("hierarchy export " + (dir / "model.hfh").string() + " -o " + (dir / "lv.ply").string() +
