@@ -250,17 +250,21 @@ int remove_detail_spikes(const LevelTopology& t, const RowMatX3d& Vi, double rat
 int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX3d& N, int rounds, Eigen::VectorXd& d,
                    RowMatX3d& next, int& folded_after) {
   const int nf = static_cast<int>(F.rows());
-  std::vector<char> changed(static_cast<size_t>(d.size()), 0);
-  std::vector<char> mark(static_cast<size_t>(d.size()), 0);
   auto normal = [&](const RowMatX3d& V, int f) {
     const Eigen::RowVector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
     return Eigen::RowVector3d((b - a).cross(c - a));
   };
-  for (int round = 0; round < rounds; ++round) {
+  RowMatX3d undisplaced(nf, 3);  // the faces' normals on W, which the rounds do not change
+  for (int f = 0; f < nf; ++f) undisplaced.row(f) = normal(W, f);
+  std::vector<char> changed(static_cast<size_t>(d.size()), 0);
+  std::vector<char> mark(static_cast<size_t>(d.size()), 0);
+  for (int round = 0;; ++round) {
     std::fill(mark.begin(), mark.end(), 0);
+    int folded = 0;
     bool any = false;
     for (int f = 0; f < nf; ++f) {
-      if (normal(W, f).dot(normal(next, f)) >= 0.0) continue;
+      if (undisplaced.row(f).dot(normal(next, f)) >= 0.0) continue;
+      ++folded;
       for (int k = 0; k < 3; ++k) {
         const int r = F(f, k) - nv;
         if (r >= 0 && d(r) != 0.0) {
@@ -269,7 +273,10 @@ int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX
         }
       }
     }
-    if (!any) break;
+    if (round == rounds || !any) {
+      folded_after = folded;
+      break;
+    }
     const bool last = round + 1 == rounds;
     for (Eigen::Index r = 0; r < d.size(); ++r) {
       if (!mark[static_cast<size_t>(r)]) continue;
@@ -279,8 +286,6 @@ int unfold_details(const RowMatX3i& F, int nv, const RowMatX3d& W, const RowMatX
                    next.data() + 3 * static_cast<size_t>(nv + r));
     }
   }
-  folded_after = 0;
-  for (int f = 0; f < nf; ++f) folded_after += normal(W, f).dot(normal(next, f)) < 0.0;
   return static_cast<int>(std::count(changed.begin(), changed.end(), 1));
 }
 
